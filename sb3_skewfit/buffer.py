@@ -1,0 +1,379 @@
+"""``SkewFitReplayBuffer``: SB3's HER buffer with Skew-Fit's skewed goal distribution.
+
+On top of :class:`~stable_baselines3.HerReplayBuffer` it keeps, for every stored transition, the
+density model's estimate log q(s') of the state reached (the ``next_observations`` achieved goal,
+as the 2019 code did), and from them p_skewed(s) proportional to q(s)^alpha (Eq. 3). It is sampled
+by SIR (:class:`~sb3_skewfit.skew.SIRSampler`); the table is rebuilt only by :meth:`refresh`, which
+the :class:`~sb3_skewfit.callbacks.VAETrainingCallback` calls after each density-model update.
+
+Each sampled transition gets its desired goal from one of four sources (App. C.3, Alg. 2 l. 14-15;
+the defaults are the paper's 20% rollout / 30% future / 50% exploration goal distribution):
+
+- ``rollout``: the goal the episode was collected with (stored, "real" transitions),
+- ``future``: a later achieved goal of the same episode (HER, via ``goal_selection_strategy``),
+- ``skewed``: the achieved goal of a buffer slot drawn from p_skewed over the whole buffer,
+- ``prior``: a sample of the generative model q_phi^G (z ~ N(0, I), decoded).
+
+Rewards of every sampled transition, real and relabelled, are recomputed with the env's
+``compute_reward`` in one vectorised call. With ``skewed_goal_fraction = prior_goal_fraction = 0``
+and ``rollout_goal_fraction = 1 / (n_sampled_goal + 1)`` it draws exactly what HerReplayBuffer
+draws from the same global numpy seed.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from typing import Any, Protocol
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.type_aliases import DictReplayBufferSamples
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
+
+from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, weight_entropy
+
+GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
+
+
+class DensityModel(Protocol):
+    """What the buffer needs of a density model (both VAEs of :mod:`sb3_skewfit.vae` are one)."""
+
+    def log_prob(self, x: Any, n_samples: int = 10, estimator: str = "iwae") -> th.Tensor: ...
+
+    def sample(self, n: int, noise: bool = True) -> th.Tensor: ...
+
+
+def check_fractions(**fractions: float) -> dict[str, float]:
+    """Validate goal-source fractions: each in [0, 1], summing to 1."""
+    out = {}
+    for name, value in fractions.items():
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number in [0, 1], got {value!r}") from None
+        if math.isnan(v) or not 0.0 <= v <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        out[name] = v
+    total = sum(out.values())
+    if abs(total - 1.0) > 1e-6:
+        listing = ", ".join(f"{k}={v:g}" for k, v in out.items())
+        raise ValueError(f"goal fractions must sum to 1, got {listing} (sum {total:g})")
+    return out
+
+
+class SkewFitReplayBuffer(HerReplayBuffer):
+    """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
+
+    Takes every argument of :class:`~stable_baselines3.HerReplayBuffer` (``n_sampled_goal`` is kept
+    for signature compatibility; the goal mix is set by the four fractions below), plus:
+
+    :param alpha: skew exponent, <= 0 (-1 in the paper; 0 is MLE / RIG)
+    :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2)
+    :param future_goal_fraction: fraction relabelled with HER ``goal_selection_strategy`` goals (0.3)
+    :param skewed_goal_fraction: fraction relabelled with achieved goals drawn from p_skewed over
+        the whole buffer (0.5: the exploration goal distribution of Skew-Fit, Alg. 2 l. 15)
+    :param prior_goal_fraction: fraction relabelled with samples of the generative model (RIG's
+        exploration goal distribution, Alg. 2 l. 14); 0 by default
+    :param n_importance_samples: N of the App. C.1 density estimate used by :meth:`refresh`
+    :param density_estimator: ``"iwae"`` (App. C.1) or ``"elbo"`` (the 2019 code's mean of log-weights)
+    :param refresh_chunk_size: states per density-model call in :meth:`refresh`
+    :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
+    :param seed: seed of the SIR random generator; None draws one from numpy's global RNG (which
+        SB3 seeds from the model's seed before it builds the buffer)
+    """
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        env: VecEnv,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        n_sampled_goal: int = 4,
+        goal_selection_strategy: GoalSelectionStrategy | str = "future",
+        copy_info_dict: bool = False,
+        *,
+        alpha: float = -1.0,
+        rollout_goal_fraction: float = 0.2,
+        future_goal_fraction: float = 0.3,
+        skewed_goal_fraction: float = 0.5,
+        prior_goal_fraction: float = 0.0,
+        n_importance_samples: int = 10,
+        density_estimator: str = "iwae",
+        refresh_chunk_size: int = 4096,
+        prior_pool_size: int = 10_000,
+        seed: int | None = None,
+    ):
+        self.alpha = check_alpha(alpha)
+        self.goal_fractions = check_fractions(
+            rollout_goal_fraction=rollout_goal_fraction,
+            future_goal_fraction=future_goal_fraction,
+            skewed_goal_fraction=skewed_goal_fraction,
+            prior_goal_fraction=prior_goal_fraction,
+        )
+        if int(n_importance_samples) < 1:
+            raise ValueError(f"n_importance_samples must be an integer >= 1, got {n_importance_samples!r}")
+        if density_estimator not in ("iwae", "elbo"):
+            raise ValueError(f"density_estimator must be 'iwae' or 'elbo', got {density_estimator!r}")
+        if int(refresh_chunk_size) < 1:
+            raise ValueError(f"refresh_chunk_size must be >= 1, got {refresh_chunk_size!r}")
+        if not isinstance(observation_space, spaces.Dict) or "achieved_goal" not in observation_space.spaces:
+            raise ValueError("SkewFitReplayBuffer needs a Dict goal observation space with an 'achieved_goal' key")
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            env,
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=optimize_memory_usage,
+            handle_timeout_termination=handle_timeout_termination,
+            n_sampled_goal=n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
+            copy_info_dict=copy_info_dict,
+        )
+        self.n_importance_samples = int(n_importance_samples)
+        self.density_estimator = density_estimator
+        self.refresh_chunk_size = int(refresh_chunk_size)
+        self.prior_pool_size = int(prior_pool_size)
+        if seed is None:
+            seed = int(np.random.randint(0, 2**31 - 1))
+        self.rng = np.random.default_rng(seed)
+
+        # log q(s') per slot (NaN: not estimated since the slot was written).
+        self.log_density = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float64)
+        # Slots that are in the current SIR table and were not overwritten since it was built.
+        self._in_table = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self._sir: SIRSampler | None = None
+        self.skew_active = False
+        self.prior_goals: np.ndarray | None = None
+        self.n_refreshes = 0
+        self.refresh_stats: dict[str, float] = {}
+
+    # ------------------------------------------------------------------ storage
+    def add(  # type: ignore[override]
+        self,
+        obs: dict[str, np.ndarray],
+        next_obs: dict[str, np.ndarray],
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        # super().add() writes at self.pos and then advances it: invalidate the slot first.
+        self.log_density[self.pos] = np.nan
+        self._in_table[self.pos] = False
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def valid_slots(self) -> np.ndarray:
+        """Flat (pos * n_envs + env) indices of transitions of complete episodes (never in progress)."""
+        return np.flatnonzero(self.ep_length > 0)
+
+    def density_inputs(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """What the density model is fit to and evaluated on, per slot: the state reached (s')."""
+        return self.next_observations["achieved_goal"][batch_indices, env_indices]
+
+    # ------------------------------------------------------------------ p_skewed
+    def refresh(self, density_model: DensityModel | None = None, skew: bool = True) -> dict[str, float]:
+        """Recompute log q(s') for every valid slot and rebuild the SIR table (Eq. 3).
+
+        :param density_model: the VAE (anything with ``log_prob`` and ``sample``); None builds a
+            uniform table (no density yet)
+        :param skew: False builds a uniform table even with a model (MLE phase of the C.5
+            schedules, before the skew starts); the log densities are still recomputed
+        :return: statistics of the new table (ESS, weight entropy, ...)
+        """
+        valid = self.valid_slots()
+        if valid.size == 0:
+            raise RuntimeError(
+                "SkewFitReplayBuffer.refresh: no complete episode stored yet; refresh after the first episode ends"
+            )
+        b_idx, e_idx = np.unravel_index(valid, self.ep_length.shape)
+        self._in_table[:] = False
+        stats: dict[str, float] = {"n_states": float(valid.size)}
+        if density_model is None:
+            self._sir = SIRSampler(valid)
+            self.skew_active = False
+        else:
+            self._check_density_model(density_model)
+            log_q = self._estimate_log_density(density_model, b_idx, e_idx)
+            self.log_density[b_idx, e_idx] = log_q
+            self.skew_active = bool(skew) and self.alpha != 0.0
+            if self.skew_active:
+                w = skew_weights(log_q, self.alpha)
+                self._sir = SIRSampler(valid, w)
+                stats["ess"] = effective_sample_size(w)
+                stats["ess_fraction"] = stats["ess"] / valid.size
+                stats["weight_entropy"] = weight_entropy(w, normalise=True)
+            else:
+                self._sir = SIRSampler(valid)
+                stats["ess"] = float(valid.size)
+                stats["ess_fraction"] = 1.0
+                stats["weight_entropy"] = 1.0
+            stats["log_density_mean"] = float(np.mean(log_q))
+            stats["log_density_min"] = float(np.min(log_q))
+            stats["log_density_max"] = float(np.max(log_q))
+            self.prior_goals = self._sample_prior_pool(density_model)
+        self._in_table[b_idx, e_idx] = True
+        self.n_refreshes += 1
+        self.refresh_stats = stats
+        return stats
+
+    def _check_density_model(self, model: DensityModel) -> None:
+        goal_shape = self.obs_shape["achieved_goal"]
+        expected = getattr(model, "input_shape", None)
+        if expected is not None and tuple(expected) != tuple(goal_shape):
+            raise ValueError(
+                f"density model input shape {tuple(expected)} does not match the buffer's achieved_goal shape "
+                f"{tuple(goal_shape)}: build the VAE for the goal space of this env"
+            )
+
+    @th.no_grad()
+    def _estimate_log_density(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray) -> np.ndarray:
+        out = np.empty(b_idx.size, dtype=np.float64)
+        step = self.refresh_chunk_size
+        for start in range(0, b_idx.size, step):
+            data = self.density_inputs(b_idx[start : start + step], e_idx[start : start + step])
+            lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator)
+            out[start : start + step] = lq.detach().cpu().numpy() if isinstance(lq, th.Tensor) else np.asarray(lq)
+        return out
+
+    @th.no_grad()
+    def _sample_prior_pool(self, model: DensityModel) -> np.ndarray | None:
+        if self.prior_pool_size <= 0 or not hasattr(model, "sample"):
+            return None
+        x = model.sample(self.prior_pool_size, noise=True)
+        x = x.detach().cpu().numpy() if isinstance(x, th.Tensor) else np.asarray(x)
+        space = self.observation_space.spaces["achieved_goal"]
+        x = x.reshape((self.prior_pool_size, *self.obs_shape["achieved_goal"]))
+        if isinstance(space, spaces.Box):
+            x = np.clip(x, space.low, space.high)
+        return x.astype(space.dtype)
+
+    def sample_skewed_slots(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(pos, env) indices of ``n`` slots drawn from p_skewed by SIR, only from complete episodes.
+
+        Draws whose slot was overwritten since the last refresh are redrawn; before the first
+        refresh (or if redraws keep failing) they fall back to uniform over valid slots.
+        """
+        valid_mask = (self.ep_length > 0) & self._in_table
+        flat = np.empty(n, dtype=np.int64)
+        todo = np.arange(n)
+        if self._sir is not None:
+            for _ in range(4):
+                draw = self._sir.sample(todo.size, self.rng)
+                ok = valid_mask.reshape(-1)[draw]
+                flat[todo[ok]] = draw[ok]
+                todo = todo[~ok]
+                if todo.size == 0:
+                    break
+        if todo.size:
+            valid = self.valid_slots()
+            if valid.size == 0:
+                raise RuntimeError(
+                    "Unable to sample before the end of the first episode: make learning_starts larger than one episode"
+                )
+            flat[todo] = valid[self.rng.integers(0, valid.size, size=todo.size)]
+        b_idx, e_idx = np.unravel_index(flat, self.ep_length.shape)
+        return b_idx, e_idx
+
+    def sample_skewed_goals(self, n: int) -> np.ndarray:
+        """``n`` achieved goals drawn from p_skewed over the whole buffer (Alg. 2 l. 6 and 15)."""
+        b_idx, e_idx = self.sample_skewed_slots(n)
+        return self.next_observations["achieved_goal"][b_idx, e_idx].copy()
+
+    def sample_prior_goals(self, n: int) -> np.ndarray:
+        """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh).
+
+        Before any density model exists they fall back to p_skewed (uniform) buffer goals.
+        """
+        if self.prior_goals is None:
+            return self.sample_skewed_goals(n)
+        return self.prior_goals[self.rng.integers(0, len(self.prior_goals), size=n)].copy()
+
+    def sample_density_data(self, n: int, skewed: bool = True) -> np.ndarray:
+        """A training batch for the density model: p_skewed (SIR) samples, or uniform (MLE)."""
+        if skewed:
+            b_idx, e_idx = self.sample_skewed_slots(n)
+        else:
+            valid = self.valid_slots()
+            if valid.size == 0:
+                raise RuntimeError("no complete episode stored yet: cannot sample density-model data")
+            b_idx, e_idx = np.unravel_index(valid[self.rng.integers(0, valid.size, size=n)], self.ep_length.shape)
+        return self.density_inputs(b_idx, e_idx)
+
+    def sample_exploration_goals(self, n: int, source: str = "skewed") -> np.ndarray | None:
+        """Goals to explore towards (Alg. 2 l. 5-6); None while the buffer has no complete episode."""
+        if self.ep_length.max() == 0 and not (source == "prior" and self.prior_goals is not None):
+            return None
+        if source == "skewed":
+            return self.sample_skewed_goals(n)
+        if source == "prior":
+            return self.sample_prior_goals(n)
+        raise ValueError(f"exploration goal source must be 'skewed' or 'prior', got {source!r}")
+
+    # ------------------------------------------------------------------ RL batches
+    def _source_counts(self, batch_size: int) -> dict[str, int]:
+        counts = {s: int(self.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")}
+        counts["rollout"] = batch_size - sum(counts.values())
+        return counts
+
+    def sample(self, batch_size: int, env: VecNormalize | None = None) -> DictReplayBufferSamples:  # type: ignore[override]
+        """A batch of transitions, uniform over complete episodes, with relabelled goals and rewards."""
+        valid = self.valid_slots()
+        if valid.size == 0:
+            raise RuntimeError(
+                "Unable to sample before the end of the first episode. We recommend choosing a value "
+                "for learning_starts that is greater than the maximum number of timesteps in the environment."
+            )
+        # Same global-RNG call as HerReplayBuffer, so the two draw identical transitions.
+        sampled = np.random.choice(valid, size=batch_size, replace=True)
+        b_idx, e_idx = np.unravel_index(sampled, self.ep_length.shape)
+        counts = self._source_counts(batch_size)
+        n_fut, n_skw, n_pri = counts["future"], counts["skewed"], counts["prior"]
+        n_relabel = n_fut + n_skw + n_pri
+        # Layout of the returned batch: [rollout | future | skewed | prior] (HER: [real | virtual]).
+        order = np.concatenate([np.arange(n_relabel, batch_size), np.arange(n_relabel)])
+        b_idx, e_idx = b_idx[order], e_idx[order]
+        n_real = counts["rollout"]
+
+        obs = {key: o[b_idx, e_idx] for key, o in self.observations.items()}
+        next_obs = {key: o[b_idx, e_idx] for key, o in self.next_observations.items()}
+        goals = obs["desired_goal"].copy()
+        if n_fut:
+            # HerReplayBuffer is called with the first n_future sampled transitions (in draw order).
+            goals[n_real : n_real + n_fut] = self._sample_goals(b_idx[n_real : n_real + n_fut], e_idx[n_real : n_real + n_fut])
+        if n_skw:
+            goals[n_real + n_fut : n_real + n_fut + n_skw] = self.sample_skewed_goals(n_skw)
+        if n_pri:
+            goals[n_real + n_fut + n_skw :] = self.sample_prior_goals(n_pri)
+        obs["desired_goal"] = goals
+        next_obs["desired_goal"] = goals
+
+        if self.copy_info_dict:
+            infos = copy.deepcopy(self.infos[b_idx, e_idx])
+        else:
+            infos = [{} for _ in range(batch_size)]
+        assert self.env is not None, "SkewFitReplayBuffer needs a VecEnv (set_env) to compute rewards"
+        # r = reward(s_{t+1}, g): one vectorised call for every sample, real and relabelled.
+        rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], goals, infos, indices=[0])[0]
+        rewards = np.asarray(rewards, dtype=np.float32).reshape(-1, 1)
+
+        obs_ = self._normalize_obs(obs, env)
+        next_obs_ = self._normalize_obs(next_obs, env)
+        assert isinstance(obs_, dict) and isinstance(next_obs_, dict)
+        return DictReplayBufferSamples(
+            observations={key: self.to_torch(o) for key, o in obs_.items()},
+            actions=self.to_torch(self.actions[b_idx, e_idx]),
+            next_observations={key: self.to_torch(o) for key, o in next_obs_.items()},
+            # Only dones that are not time-outs end bootstrapping (episodes end by time limit).
+            dones=self.to_torch(self.dones[b_idx, e_idx] * (1 - self.timeouts[b_idx, e_idx])).reshape(-1, 1),
+            rewards=self.to_torch(self._normalize_reward(rewards, env)),
+        )

@@ -1,0 +1,98 @@
+"""Exploration goals: the goal an episode is collected with (Alg. 2 l. 5-6).
+
+:class:`ExplorationGoalVecEnv` replaces the env's own goal at every episode start with one drawn
+from p_skewed over the replay buffer (Skew-Fit) or from the generative model q_phi^G (RIG), and
+recomputes the rewards against it. It needs a goal sampler (the
+:class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`), attached by the
+:class:`~sb3_skewfit.callbacks.VAETrainingCallback` at the start of training; until then, and
+always in evaluation envs (no sampler attached), the env's own goals pass through unchanged.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Protocol
+
+import numpy as np
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+EXPLORATION_GOAL_SOURCES = ("skewed", "prior", "env")
+
+
+class GoalSampler(Protocol):
+    def sample_exploration_goals(self, n: int, source: str = "skewed") -> np.ndarray | None: ...
+
+
+def check_goal_source(source: str) -> str:
+    if source not in EXPLORATION_GOAL_SOURCES:
+        raise ValueError(
+            f"exploration goal source must be one of {EXPLORATION_GOAL_SOURCES} "
+            f"('skewed': p_skewed buffer states, 'prior': VAE prior, 'env': the env's own goals), got {source!r}"
+        )
+    return source
+
+
+class ExplorationGoalVecEnv(VecEnvWrapper):
+    """Swaps each episode's desired goal for an exploration goal and recomputes rewards against it.
+
+    :param venv: a VecEnv of Dict goal envs with a vectorised ``compute_reward``
+    :param source: ``"skewed"`` (sample a stored state from p_skewed: Skew-Fit on door / pickup),
+        ``"prior"`` (sample q_phi^G: RIG, and Skew-Fit on the pusher, Table 3) or ``"env"`` (keep
+        the env's goals: plain HER)
+    :param sampler: the goal sampler; usually attached later with :meth:`attach`
+    """
+
+    def __init__(self, venv: VecEnv, source: str = "skewed", sampler: GoalSampler | None = None):
+        super().__init__(venv)
+        self.source = check_goal_source(source)
+        self.sampler = sampler
+        self.goals: np.ndarray | None = None  # current exploration goal per env; None = env's own
+        self.n_exploration_goals = 0
+
+    def attach(self, sampler: GoalSampler, source: str | None = None) -> None:
+        """Start drawing exploration goals from ``sampler`` (from the next episode start on)."""
+        self.sampler = sampler
+        if source is not None:
+            self.source = check_goal_source(source)
+
+    def _draw(self, n: int) -> np.ndarray | None:
+        if self.sampler is None or self.source == "env":
+            return None
+        return self.sampler.sample_exploration_goals(n, source=self.source)
+
+    def _compute_reward(self, achieved: np.ndarray, desired: np.ndarray, infos: list[dict[str, Any]]) -> np.ndarray:
+        rewards = self.venv.env_method("compute_reward", achieved, desired, infos, indices=[0])[0]
+        return np.asarray(rewards, dtype=np.float32).reshape(-1)
+
+    def reset(self):
+        obs = self.venv.reset()
+        goals = self._draw(self.num_envs)
+        self.goals = None if goals is None else goals.astype(obs["desired_goal"].dtype).reshape(obs["desired_goal"].shape)
+        if self.goals is not None:
+            obs["desired_goal"] = self.goals.copy()
+            self.n_exploration_goals += self.num_envs
+        return obs
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        if self.goals is not None:
+            # The step that ended an episode is scored against that episode's goal.
+            achieved = obs["achieved_goal"].copy()
+            for i in np.flatnonzero(dones):
+                terminal = infos[i].get("terminal_observation")
+                if terminal is not None:
+                    achieved[i] = terminal["achieved_goal"]
+                    terminal["desired_goal"] = self.goals[i].copy()
+            rewards = self._compute_reward(achieved, self.goals, [dict(info) for info in infos])
+            for i, info in enumerate(infos):
+                info["exploration_goal"] = True
+        done_idx = np.flatnonzero(dones)
+        if done_idx.size:
+            new_goals = self._draw(done_idx.size)
+            if new_goals is not None:
+                if self.goals is None:
+                    self.goals = obs["desired_goal"].copy()
+                self.goals[done_idx] = new_goals.reshape(self.goals[done_idx].shape)
+                self.n_exploration_goals += done_idx.size
+        if self.goals is not None:
+            obs["desired_goal"] = self.goals.copy()
+        return obs, rewards, dones, infos

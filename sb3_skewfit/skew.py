@@ -1,0 +1,159 @@
+"""The skew math of Skew-Fit, as pure functions.
+
+Skew-Fit samples states from the replay buffer with probability proportional to q(s)^alpha,
+alpha <= 0 (Eq. 3 of the paper: p_skewed(s) = q(s)^alpha / Z_alpha), where q is the density
+model's estimate (App. C.1). The buffer holds a finite set of states, so p_skewed is a categorical
+distribution over buffer slots and is sampled by sampling-importance-resampling (SIR): draws with
+replacement from the weights. Nothing here knows about SB3 or torch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def check_alpha(alpha: float) -> float:
+    """Validate the skew exponent: Skew-Fit uses alpha in [-inf, 0] (App. D uses -2.5 for Ant).
+
+    :param alpha: skew exponent
+    :return: alpha as a float
+    """
+    try:
+        value = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"alpha must be a number <= 0, got {alpha!r}") from None
+    if math.isnan(value) or value > 0:
+        raise ValueError(f"alpha must be a number <= 0 (0 = MLE / RIG, -1 = Skew-Fit default), got {alpha!r}")
+    return value
+
+
+def skew_log_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
+    """Normalised log skew weights log w_i with w_i proportional to exp(alpha * log q_i) (Eq. 3).
+
+    Computed in log space with max-subtraction, so it neither overflows nor underflows to all-zero
+    for log densities spanning any finite range. Non-finite log densities (a state the model
+    assigns no mass, -inf) get the largest weight under alpha < 0 only if they are the only such
+    states; to keep SIR well defined they are replaced by the smallest finite value.
+
+    :param log_density: (N,) log q(s_i)
+    :param alpha: skew exponent, <= 0
+    :return: (N,) float64 log weights with logsumexp == 0
+    """
+    alpha = check_alpha(alpha)
+    log_q = np.asarray(log_density, dtype=np.float64).reshape(-1)
+    if log_q.size == 0:
+        raise ValueError("log_density is empty: need at least one state to build skew weights")
+    if alpha == 0.0:
+        return np.full(log_q.shape, -math.log(log_q.size))
+    finite = np.isfinite(log_q)
+    if not finite.all():
+        if not finite.any():
+            return np.full(log_q.shape, -math.log(log_q.size))
+        log_q = np.where(finite, log_q, log_q[finite].min())
+    v = alpha * log_q
+    v -= v.max()
+    return v - math.log(np.exp(v).sum())
+
+
+def skew_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
+    """Normalised skew weights w_i = q_i^alpha / sum_j q_j^alpha (Eq. 3); alpha = 0 gives uniform.
+
+    :param log_density: (N,) log q(s_i)
+    :param alpha: skew exponent, <= 0
+    :return: (N,) float64 weights, finite, summing to 1
+    """
+    w = np.exp(skew_log_weights(log_density, alpha))
+    return w / w.sum()
+
+
+def effective_sample_size(weights: np.ndarray) -> float:
+    """Kish effective sample size 1 / sum w_i^2 of normalised weights (N for uniform, 1 for a spike)."""
+    w = np.asarray(weights, dtype=np.float64)
+    w = w / w.sum()
+    return float(1.0 / np.square(w).sum())
+
+
+def weight_entropy(weights: np.ndarray, normalise: bool = False) -> float:
+    """Entropy (nats) of the categorical distribution given by the weights; log N for uniform.
+
+    :param weights: non-negative weights (normalised inside)
+    :param normalise: divide by log N so uniform weights give 1
+    """
+    w = np.asarray(weights, dtype=np.float64).reshape(-1)
+    w = w / w.sum()
+    nz = w[w > 0]
+    h = float(-(nz * np.log(nz)).sum())
+    if normalise:
+        return h / math.log(w.size) if w.size > 1 else 1.0
+    return h
+
+
+def skew_iterate(p: np.ndarray, alpha: float) -> np.ndarray:
+    """One step of the simple case of Lemma A.3 on a discrete set: p_{t+1} proportional to p_t^alpha.
+
+    Lemma A.3 states it for alpha in [0, 1); the same iteration written with Skew-Fit's exponent
+    (p_{t+1} proportional to p_t * p_t^alpha, alpha in (-1, 0]) is identical with alpha' = 1 + alpha.
+
+    :param p: probability vector with full support
+    :param alpha: exponent in [0, 1)
+    """
+    p = np.asarray(p, dtype=np.float64)
+    log_p = alpha * np.log(p)
+    log_p -= log_p.max()
+    q = np.exp(log_p)
+    return q / q.sum()
+
+
+class SIRSampler:
+    """Sampling-importance-resampling over a fixed set of items (buffer slots).
+
+    The CDF is built once (per density refresh) in O(N); each call draws ``n`` items with
+    replacement in O(n log N) with ``np.searchsorted``, instead of the O(N) per call of
+    ``np.random.choice(N, n, p=w)``.
+
+    :param items: (N,) the values to return (e.g. flat buffer slot indices)
+    :param weights: (N,) non-negative weights, or None for uniform sampling (the fallback before
+        the skew starts)
+    """
+
+    def __init__(self, items: np.ndarray, weights: np.ndarray | None = None):
+        self.items = np.asarray(items).reshape(-1)
+        if self.items.size == 0:
+            raise ValueError("SIRSampler needs at least one item to sample from")
+        if weights is None:
+            self.cdf = None
+        else:
+            w = np.asarray(weights, dtype=np.float64).reshape(-1)
+            if w.shape != self.items.shape:
+                raise ValueError(f"weights shape {w.shape} does not match items shape {self.items.shape}")
+            if not np.all(np.isfinite(w)) or (w < 0).any() or w.sum() <= 0:
+                raise ValueError("weights must be finite, non-negative and not all zero")
+            cdf = np.cumsum(w)
+            self.cdf = cdf / cdf[-1]
+
+    @property
+    def uniform(self) -> bool:
+        return self.cdf is None
+
+    def __len__(self) -> int:
+        return self.items.size
+
+    def sample_positions(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """Positions (into ``items``) of ``n`` draws with replacement."""
+        if self.cdf is None:
+            return rng.integers(0, self.items.size, size=n)
+        u = rng.random(n)
+        # side="right": an item with zero weight (a flat step of the CDF) is never drawn.
+        return np.minimum(np.searchsorted(self.cdf, u, side="right"), self.items.size - 1)
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        """``n`` items drawn with replacement from the weights."""
+        return self.items[self.sample_positions(n, rng)]
+
+    def probabilities(self) -> np.ndarray:
+        """The categorical distribution the sampler draws from."""
+        if self.cdf is None:
+            return np.full(self.items.size, 1.0 / self.items.size)
+        return np.diff(self.cdf, prepend=0.0)

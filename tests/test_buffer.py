@@ -1,0 +1,216 @@
+import numpy as np
+import pytest
+import torch as th
+from sb3_contrib import TQC
+from stable_baselines3 import SAC, TD3, HerReplayBuffer
+from stable_baselines3.common.envs import BitFlippingEnv
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.skew import skew_weights
+
+
+class QuadraticDensity:
+    """A stand-in density model with a known log q(x) = -scale * ||x||^2 (and a fixed prior sample)."""
+
+    def __init__(self, input_shape, scale=1.0, prior_value=1.0):
+        self.input_shape = tuple(input_shape)
+        self.scale = scale
+        self.prior_value = prior_value
+
+    def log_prob(self, x, n_samples=10, estimator="iwae"):
+        x = th.as_tensor(np.asarray(x, dtype=np.float32))
+        return -self.scale * (x**2).reshape(len(x), -1).sum(-1)
+
+    def sample(self, n, noise=True):
+        return th.full((n, *self.input_shape), self.prior_value)
+
+
+N_BITS = 4
+EP_LEN = 5
+
+
+def make_venv(n_envs=1):
+    return DummyVecEnv([lambda: BitFlippingEnv(n_bits=N_BITS, continuous=True, max_steps=EP_LEN)] * n_envs)
+
+
+def make_buffer(cls=SkewFitReplayBuffer, size=200, n_envs=1, venv=None, **kwargs):
+    venv = venv or make_venv(n_envs)
+    return cls(size, venv.observation_space, venv.action_space, env=venv, n_envs=n_envs, **kwargs), venv
+
+
+def fill(buffers, venv, n_steps, seed=0, start_obs=None):
+    """Roll out random actions in ``venv`` and add the same transitions to every buffer."""
+    rng = np.random.default_rng(seed)
+    venv.seed(seed)
+    obs = venv.reset() if start_obs is None else start_obs
+    for _ in range(n_steps):
+        actions = rng.uniform(-1, 1, size=(venv.num_envs, N_BITS)).astype(np.float32)
+        next_obs, rewards, dones, infos = venv.step(actions)
+        real_next = {k: v.copy() for k, v in next_obs.items()}
+        for i, done in enumerate(dones):
+            if done:
+                for k in real_next:
+                    real_next[k][i] = infos[i]["terminal_observation"][k]
+        for b in buffers:
+            b.add(obs, real_next, actions, rewards, dones, infos)
+        obs = next_obs
+    return obs
+
+
+def test_drop_in_equivalent_to_her_with_skew_fractions_zero():
+    her, venv = make_buffer(HerReplayBuffer, n_sampled_goal=4)
+    skew, _ = make_buffer(
+        venv=venv, rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, prior_goal_fraction=0.0
+    )
+    fill([her, skew], venv, 120)
+    for seed in range(3):
+        np.random.seed(seed)
+        a = her.sample(64)
+        np.random.seed(seed)
+        b = skew.sample(64)
+        for key in a.observations:
+            th.testing.assert_close(a.observations[key], b.observations[key])
+            th.testing.assert_close(a.next_observations[key], b.next_observations[key])
+        th.testing.assert_close(a.actions, b.actions)
+        th.testing.assert_close(a.rewards, b.rewards)
+        th.testing.assert_close(a.dones, b.dones)
+
+
+@pytest.mark.parametrize("n_envs", [1, 2])
+def test_rewards_consistent_with_goals(n_envs):
+    buf, venv = make_buffer(n_envs=n_envs, rollout_goal_fraction=0.25, future_goal_fraction=0.25,
+                            skewed_goal_fraction=0.25, prior_goal_fraction=0.25)
+    fill([buf], venv, 60)
+    buf.refresh(QuadraticDensity((N_BITS,)))
+    s = buf.sample(256)
+    env = BitFlippingEnv(n_bits=N_BITS, continuous=True)
+    expected = env.compute_reward(s.next_observations["achieved_goal"].numpy(), s.observations["desired_goal"].numpy(), [{}] * 256)
+    np.testing.assert_allclose(s.rewards.numpy().ravel(), expected)
+    th.testing.assert_close(s.observations["desired_goal"], s.next_observations["desired_goal"])
+    # The last quarter are prior goals: the model's sample value.
+    assert th.all(s.observations["desired_goal"][-64:] == 1)
+
+
+def test_refresh_matches_model_and_skews_sir():
+    buf, venv = make_buffer(alpha=-1.0, seed=0)
+    fill([buf], venv, 100)
+    model = QuadraticDensity((N_BITS,), scale=1.0)
+    stats = buf.refresh(model)
+    valid = buf.valid_slots()
+    b, e = np.unravel_index(valid, buf.ep_length.shape)
+    ag = buf.next_observations["achieved_goal"][b, e]
+    np.testing.assert_allclose(buf.log_density[b, e], -(ag**2).sum(-1))
+    w = skew_weights(-(ag**2).sum(-1), -1.0)
+    assert stats["ess"] == pytest.approx(1 / np.square(w).sum())
+    # SIR slot frequencies follow q^alpha exactly (in expectation).
+    sb, se = buf.sample_skewed_slots(200_000)
+    freq = np.bincount(np.ravel_multi_index((sb, se), buf.ep_length.shape), minlength=buf.ep_length.size)[valid] / 200_000
+    np.testing.assert_allclose(freq, w, atol=0.004)
+    # alpha = -1 favours low-density (many ones) achieved goals over uniform sampling.
+    skewed_goals = buf.sample_skewed_goals(20_000)
+    assert (skewed_goals**2).sum(-1).mean() > (ag**2).sum(-1).mean() + 0.1
+
+
+def test_mle_phase_is_uniform_and_alpha_zero_is_uniform():
+    for kwargs, skew in [({"alpha": -1.0}, False), ({"alpha": 0.0}, True)]:
+        buf, venv = make_buffer(**kwargs)
+        fill([buf], venv, 100)
+        stats = buf.refresh(QuadraticDensity((N_BITS,)), skew=skew)
+        assert not buf.skew_active and stats["ess_fraction"] == 1.0
+        np.testing.assert_allclose(buf._sir.probabilities(), 1 / buf.valid_slots().size)
+
+
+def test_in_progress_and_overwritten_slots_never_sampled():
+    size = 23  # not a multiple of the episode length: wrap-around splits episodes
+    buf, venv = make_buffer(size=size, seed=1)
+    obs = fill([buf], venv, 40)
+    buf.refresh(QuadraticDensity((N_BITS,)))
+    table_slots = set(buf.valid_slots().tolist())
+    # Two more steps: overwrite slots of a complete episode and start an in-progress one.
+    fill([buf], venv, 2, seed=5, start_obs=obs)
+    for _ in range(5):
+        b, e = buf.sample_skewed_slots(5000)
+        flat = set(np.ravel_multi_index((b, e), buf.ep_length.shape).tolist())
+        assert all(buf.ep_length.reshape(-1)[i] > 0 for i in flat)
+        # Overwritten slots are not in the table until the next refresh.
+        assert flat <= table_slots
+    # The overwritten episode's remainder is still in the table but has ep_length 0: never drawn.
+    stale = np.flatnonzero(buf._in_table & (buf.ep_length == 0))
+    assert stale.size > 0
+    b, e = buf.sample_skewed_slots(20_000)
+    assert not set(np.ravel_multi_index((b, e), buf.ep_length.shape).tolist()) & set(stale.tolist())
+    # RL batches too only use complete episodes.
+    s = buf.sample(512)
+    assert s.rewards.shape == (512, 1)
+
+
+def test_sampling_before_first_episode_raises():
+    buf, venv = make_buffer()
+    fill([buf], venv, 0)
+    with pytest.raises(RuntimeError, match="end of the first episode"):
+        buf.sample(8)
+    with pytest.raises(RuntimeError, match="first episode"):
+        buf.refresh(QuadraticDensity((N_BITS,)))
+    assert buf.sample_exploration_goals(3) is None
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(alpha=0.5), "alpha"),
+        (dict(alpha=float("nan")), "alpha"),
+        (dict(rollout_goal_fraction=0.5), "sum to 1"),
+        (dict(skewed_goal_fraction=-0.1, rollout_goal_fraction=0.8), "skewed_goal_fraction"),
+        (dict(density_estimator="mc"), "density_estimator"),
+        (dict(n_importance_samples=0), "n_importance_samples"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        make_buffer(**kwargs)
+
+
+def test_density_model_shape_mismatch():
+    buf, venv = make_buffer()
+    fill([buf], venv, 20)
+    with pytest.raises(ValueError, match=r"density model input shape \(3,\).*\(4,\)"):
+        buf.refresh(QuadraticDensity((3,)))
+
+
+@pytest.mark.parametrize("algo", [SAC, TD3, TQC])
+def test_drop_in_with_algorithms_and_save_load(algo, tmp_path):
+    env = BitFlippingEnv(n_bits=N_BITS, continuous=True, max_steps=EP_LEN)
+    model = algo(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-1.0),
+        learning_starts=20,
+        buffer_size=500,
+        batch_size=32,
+        policy_kwargs=dict(net_arch=[16]),
+        seed=0,
+    )
+    model.learn(40)
+    buf = model.replay_buffer
+    buf.refresh(QuadraticDensity((N_BITS,)))
+    model.learn(20, reset_num_timesteps=False)  # learning with a skewed table in place
+    path = tmp_path / "buffer.pkl"
+    model.save_replay_buffer(path)
+    model.save(tmp_path / "model.zip")
+
+    loaded = algo.load(tmp_path / "model.zip", env=env)
+    loaded.load_replay_buffer(path, truncate_last_traj=False)
+    new = loaded.replay_buffer
+    assert isinstance(new, SkewFitReplayBuffer)
+    np.testing.assert_array_equal(new.log_density, buf.log_density)
+    np.testing.assert_array_equal(new._in_table, buf._in_table)
+    np.testing.assert_array_equal(new._sir.cdf, buf._sir.cdf)
+    np.testing.assert_array_equal(new._sir.items, buf._sir.items)
+    assert new.alpha == -1.0 and new.skew_active
+    # Same SIR generator state -> the same skewed draws.
+    np.testing.assert_array_equal(new.sample_skewed_goals(50), buf.sample_skewed_goals(50))
+    np.random.seed(3)
+    a = new.sample(16)
+    assert a.rewards.shape == (16, 1)
