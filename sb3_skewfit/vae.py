@@ -22,13 +22,13 @@ from __future__ import annotations
 import abc
 import math
 import os
+import re
 import tempfile
 from collections.abc import Sequence
 from typing import Any, Union
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 ArrayLike = Union[np.ndarray, torch.Tensor]
@@ -669,12 +669,13 @@ def check_input_shape(model: VAE, shape: Sequence[int], what: str = "data") -> N
         )
 
 
-_PLAIN_LEAVES = (type(None), bool, int, float, str, torch.Tensor)
+# Exact types: subclasses such as np.float64 (a float) are refused by weights_only loading.
+_PLAIN_SCALARS = (type(None), bool, int, float, str)
 
 
 def _check_plain(obj: Any, where: str) -> None:
     """Raise TypeError for anything ``torch.load(weights_only=True)`` would refuse."""
-    if isinstance(obj, _PLAIN_LEAVES):
+    if type(obj) in _PLAIN_SCALARS or isinstance(obj, torch.Tensor):
         return
     if isinstance(obj, dict):
         for key, value in obj.items():
@@ -736,7 +737,8 @@ def save_vae(path: str | os.PathLike, model: VAE, optimizer: torch.optim.Optimiz
 
 
 def _one_line(error: BaseException) -> str:
-    lines = str(error).strip().splitlines()
+    # torch's messages can span many lines and carry terminal colour codes.
+    lines = re.sub(r"\x1b\[[0-9;]*m", "", str(error)).strip().splitlines()
     return f"{type(error).__name__}: {lines[0] if lines else ''}".rstrip(": ")
 
 

@@ -1,0 +1,341 @@
+"""``VAETrainingCallback``: trains the density model alongside RL and refreshes p_skewed.
+
+Per its schedule (App. C.2 for Four Rooms, the three schedules of App. C.5 for the visual tasks)
+the callback trains the beta-VAE on batches drawn from the replay buffer: uniformly (MLE) in the
+first phase, from p_skewed by SIR once the skew starts (Alg. 2 l. 26-30). After each training it
+calls :meth:`SkewFitReplayBuffer.refresh`, which recomputes every stored state's log density and
+rebuilds the SIR table, so exploration goals and relabelled goals follow the new model.
+
+It runs in ``_on_rollout_end``: after the rollout and before the gradient steps of the policy.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+
+from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.exploration import ExplorationGoalVecEnv, check_goal_source
+from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
+
+# A schedule is a list of phases; a phase lasts while (steps since start_step) < until (None: for
+# ever) and trains the VAE every ``every`` env steps for ``batches`` batches, from p_skewed if
+# ``skew`` else uniformly (MLE).
+SCHEDULES: dict[str, dict[str, Any]] = {
+    # App. C.2: batch 256, 1000 batches each time. The first training is MLE: the density estimates
+    # of an untrained VAE are meaningless, so skewing by them would be noise.
+    "four_rooms": {
+        "batch_size": 256,
+        "phases": [
+            {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
+            {"until": None, "every": 1000, "batches": 1000, "skew": True},
+        ],
+    },
+    # App. C.5 schedule 1 (Visual Door): MLE every 500 steps for 1000 batches for the first 5K
+    # steps, then Skew-Fit every 500 steps for 200 batches. VAE batch 64 (Table 2).
+    "c5_1": {
+        "batch_size": 64,
+        "phases": [
+            {"until": 5000, "every": 500, "batches": 1000, "skew": False},
+            {"until": None, "every": 500, "batches": 200, "skew": True},
+        ],
+    },
+    # App. C.5 schedule 2 (Visual Pusher, Visual Pickup): as 1 until 50K steps, then every 1000.
+    "c5_2": {
+        "batch_size": 64,
+        "phases": [
+            {"until": 5000, "every": 500, "batches": 1000, "skew": False},
+            {"until": 50000, "every": 500, "batches": 200, "skew": True},
+            {"until": None, "every": 1000, "batches": 200, "skew": True},
+        ],
+    },
+    # App. C.5 schedule 3 (Ant, Table 4): MLE every 4000 steps for 1000 batches for 40K steps, then
+    # Skew-Fit every 4000 steps for 200 batches.
+    "c5_3": {
+        "batch_size": 64,
+        "phases": [
+            {"until": 40000, "every": 4000, "batches": 1000, "skew": False},
+            {"until": None, "every": 4000, "batches": 200, "skew": True},
+        ],
+    },
+}
+
+
+def resolve_schedule(schedule: str | list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A named preset (see :data:`SCHEDULES`) or a list of phase dicts, validated."""
+    if isinstance(schedule, str):
+        if schedule not in SCHEDULES:
+            raise ValueError(f"unknown VAE schedule {schedule!r}: use one of {sorted(SCHEDULES)} or a list of phases")
+        phases = copy.deepcopy(SCHEDULES[schedule]["phases"])
+    else:
+        phases = [dict(p) for p in schedule]
+    if not phases:
+        raise ValueError("VAE schedule needs at least one phase")
+    previous = -1
+    for i, p in enumerate(phases):
+        unknown = set(p) - {"until", "every", "batches", "skew"}
+        if unknown:
+            raise ValueError(f"VAE schedule phase {i} has unknown keys {sorted(unknown)} (allowed: until, every, batches, skew)")
+        for key in ("every", "batches"):
+            if not isinstance(p.get(key), int) or p[key] < 1:
+                raise ValueError(f"VAE schedule phase {i}: {key} must be an integer >= 1, got {p.get(key)!r}")
+        p.setdefault("skew", True)
+        p["skew"] = bool(p["skew"])
+        until = p.get("until")
+        if until is None and i != len(phases) - 1:
+            raise ValueError(f"VAE schedule phase {i}: only the last phase may have until=None")
+        if until is not None and (not isinstance(until, int) or until <= previous):
+            raise ValueError(f"VAE schedule phase {i}: until must be an increasing integer, got {until!r}")
+        p["until"] = until
+        previous = until if until is not None else previous
+    return phases
+
+
+def build_density_model(goal_space: spaces.Space, model_class: str = "mlp", **kwargs: Any) -> VAE:
+    """The VAE for a goal space: an :class:`MlpVAE` over state vectors (inputs scaled by the
+    space's bounds when they are finite) or a :class:`ConvVAE` over 48x48x3 images."""
+    if not isinstance(goal_space, spaces.Box):
+        raise ValueError(f"the density model needs a Box goal space, got {goal_space}")
+    if model_class == "mlp":
+        kw = dict(kwargs)
+        low, high = goal_space.low.reshape(-1), goal_space.high.reshape(-1)
+        if "input_low" not in kw and np.all(np.isfinite(low)) and np.all(np.isfinite(high)):
+            kw["input_low"], kw["input_high"] = low.tolist(), high.tolist()
+        return MlpVAE(int(np.prod(goal_space.shape)), **kw)
+    if model_class == "conv":
+        return ConvVAE(image_shape=tuple(goal_space.shape), **kwargs)
+    raise ValueError(f"model_class must be 'mlp' or 'conv', got {model_class!r}")
+
+
+def find_vec_wrapper(env: VecEnv, cls: type) -> Any:
+    """The first VecEnvWrapper of type ``cls`` in a VecEnv chain, or None."""
+    while True:
+        if isinstance(env, cls):
+            return env
+        if not isinstance(env, VecEnvWrapper):
+            return None
+        env = env.venv
+
+
+class VAETrainingCallback(BaseCallback):
+    """Trains the density model on buffer samples per schedule, then refreshes p_skewed.
+
+    :param schedule: a preset name (``"four_rooms"``, ``"c5_1"``, ``"c5_2"``, ``"c5_3"``) or a list
+        of phases ``{"until": steps or None, "every": steps, "batches": n, "skew": bool}``
+    :param batch_size: VAE batch size; None takes the preset's (256 for Four Rooms, 64 for C.5)
+    :param model_class: ``"mlp"`` (state goals) or ``"conv"`` (image goals)
+    :param vae_kwargs: keyword arguments of the VAE (latent_dim, beta, hidden_sizes, ...)
+    :param vae: a VAE instance to train instead of building one
+    :param learning_rate: Adam learning rate of the VAE (1e-3 as in the 2019 code)
+    :param start_step: env steps before the first VAE training (App. C.3 delays training 10K steps);
+        the schedule's step counts start here
+    :param exploration_goal_source: if set (``"skewed"``, ``"prior"`` or ``"env"``), overrides the
+        source of the :class:`ExplorationGoalVecEnv` found in the training env
+    :param entropy_samples: goal samples used for the logged grid entropies (0 disables)
+    :param save_path: folder for VAE checkpoints (``vae.pt`` at the end; with ``save_freq``,
+        ``{name_prefix}_{steps}_steps_vae.pt`` next to the model checkpoints)
+    :param save_freq: save every this many calls (as SB3's CheckpointCallback); <= 0 disables
+    :param name_prefix: prefix of periodic checkpoints (the zoo's is ``rl_model``)
+    :param load_path: a VAE checkpoint to resume from (model, optimizer and schedule position)
+    :param device: torch device of the VAE (``"auto"``: CUDA if available)
+    """
+
+    def __init__(
+        self,
+        schedule: str | list[dict[str, Any]] = "four_rooms",
+        batch_size: int | None = None,
+        model_class: str = "mlp",
+        vae_kwargs: dict[str, Any] | None = None,
+        vae: VAE | None = None,
+        learning_rate: float = 1e-3,
+        start_step: int = 0,
+        exploration_goal_source: str | None = None,
+        entropy_samples: int = 2000,
+        save_path: str | None = None,
+        save_freq: int = -1,
+        name_prefix: str = "rl_model",
+        load_path: str | None = None,
+        device: str = "auto",
+        verbose: int = 0,
+    ):
+        super().__init__(verbose)
+        self.phases = resolve_schedule(schedule)
+        if batch_size is None:
+            batch_size = SCHEDULES[schedule]["batch_size"] if isinstance(schedule, str) else 64
+        if int(batch_size) < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+        self.batch_size = int(batch_size)
+        self.model_class = model_class
+        self.vae_kwargs = dict(vae_kwargs or {})
+        self.vae = vae
+        if not float(learning_rate) > 0:
+            raise ValueError(f"learning_rate must be > 0, got {learning_rate!r}")
+        self.learning_rate = float(learning_rate)
+        self.start_step = int(start_step)
+        self.exploration_goal_source = None if exploration_goal_source is None else check_goal_source(exploration_goal_source)
+        self.entropy_samples = int(entropy_samples)
+        self.save_path = save_path
+        self.save_freq = int(save_freq)
+        self.name_prefix = name_prefix
+        self.load_path = load_path
+        self.device = th.device("cuda" if th.cuda.is_available() else "cpu") if device == "auto" else th.device(device)
+        self.optimizer: th.optim.Optimizer | None = None
+        self.last_train_step: int | None = None  # steps since start_step at the last training
+        self.n_trainings = 0
+        self.history: list[dict[str, float]] = []
+
+    # ------------------------------------------------------------------ set-up
+    @property
+    def buffer(self) -> SkewFitReplayBuffer:
+        return self.model.replay_buffer  # type: ignore[return-value]
+
+    def _init_callback(self) -> None:
+        if not isinstance(self.model.replay_buffer, SkewFitReplayBuffer):
+            raise TypeError(
+                "VAETrainingCallback needs replay_buffer_class=SkewFitReplayBuffer, "
+                f"got {type(self.model.replay_buffer).__name__}"
+            )
+        goal_space = self.buffer.observation_space.spaces["achieved_goal"]
+        if self.load_path is not None:
+            self.load(self.load_path)
+        elif self.vae is None:
+            self.vae = build_density_model(goal_space, self.model_class, **self.vae_kwargs)
+        assert self.vae is not None
+        check_input_shape(self.vae, goal_space.shape, what="achieved_goal")
+        self.vae.to(self.device)
+        if self.optimizer is None:
+            self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+
+    def _on_training_start(self) -> None:
+        wrapper = find_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
+        if wrapper is not None:
+            wrapper.attach(self.buffer, self.exploration_goal_source)
+        elif self.exploration_goal_source not in (None, "env") and self.verbose:
+            print("VAETrainingCallback: no ExplorationGoalVecEnv in the training env; episodes keep the env's goals")
+
+    # ------------------------------------------------------------------ schedule
+    def phase_at(self, t: int) -> dict[str, Any]:
+        """The schedule phase in force ``t`` steps after ``start_step``."""
+        for p in self.phases:
+            if p["until"] is None or t < p["until"]:
+                return p
+        return self.phases[-1]
+
+    def _on_step(self) -> bool:
+        if self.save_freq > 0 and self.save_path is not None and self.n_calls % self.save_freq == 0:
+            self.save(os.path.join(self.save_path, f"{self.name_prefix}_{self.num_timesteps}_steps_vae.pt"))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        t = self.model.num_timesteps - self.start_step
+        if t < 0 or self.buffer.ep_length.max() == 0:
+            return
+        phase = self.phase_at(t)
+        if self.last_train_step is None or t - self.last_train_step >= phase["every"]:
+            self.train_and_refresh(phase, t)
+
+    def _on_training_end(self) -> None:
+        if self.save_path is not None:
+            self.save(os.path.join(self.save_path, "vae.pt"))
+
+    # ------------------------------------------------------------------ the work
+    def train_vae(self, n_batches: int, skewed: bool) -> dict[str, float]:
+        """``n_batches`` Adam steps on buffer samples: p_skewed (SIR) if ``skewed``, else uniform."""
+        assert self.vae is not None and self.optimizer is not None
+        self.vae.train()
+        sums = {"loss": 0.0, "recon": 0.0, "kl": 0.0}
+        for _ in range(n_batches):
+            x = self.buffer.sample_density_data(self.batch_size, skewed=skewed)
+            losses = self.vae.loss(th.as_tensor(x, device=self.device))
+            self.optimizer.zero_grad()
+            losses["loss"].backward()
+            self.optimizer.step()
+            for k in sums:
+                sums[k] += float(losses[k].detach())
+        self.vae.eval()
+        return {k: v / max(n_batches, 1) for k, v in sums.items()}
+
+    def train_and_refresh(self, phase: dict[str, Any], t: int) -> dict[str, float]:
+        """One scheduled VAE update (Alg. 2 l. 25-30) followed by a full refresh of the buffer."""
+        skewed = phase["skew"] and self.n_trainings > 0
+        if skewed and not self.buffer.skew_active:
+            # Entering the skew phase: build p_skewed from the current model before sampling it.
+            self.buffer.refresh(self.vae, skew=True)
+        start = time.perf_counter()
+        losses = self.train_vae(phase["batches"], skewed=skewed)
+        train_time = time.perf_counter() - start
+        start = time.perf_counter()
+        # The table serves until the next training: skew it if that training is in a skew phase.
+        stats = self.buffer.refresh(self.vae, skew=self.phase_at(t + phase["every"])["skew"])
+        refresh_time = time.perf_counter() - start
+        self.last_train_step = t
+        self.n_trainings += 1
+
+        record = {f"vae/{k}": v for k, v in losses.items()}
+        record.update({"vae/train_time_s": train_time, "vae/refresh_time_s": refresh_time, "vae/n_trainings": self.n_trainings})
+        record["vae/skewed_training"] = float(skewed)
+        record.update({f"skew/{k}": v for k, v in stats.items()})
+        record.update(self._goal_entropies())
+        for k, v in record.items():
+            self.logger.record(k, v)
+        record["num_timesteps"] = self.model.num_timesteps
+        self.history.append(record)
+        if self.verbose:
+            print(
+                f"VAE update {self.n_trainings} at {self.model.num_timesteps} steps "
+                f"({'p_skewed' if skewed else 'uniform'}): loss {losses['loss']:.3f}, "
+                f"ESS {stats['ess_fraction']:.3f}, {train_time:.1f}s + refresh {refresh_time:.1f}s"
+            )
+        return record
+
+    def _goal_entropies(self) -> dict[str, float]:
+        """Grid entropies of the goal distributions, where the env defines ``coverage_entropy``."""
+        if self.entropy_samples <= 0:
+            return {}
+        try:
+            if not self.training_env.has_attr("coverage_entropy"):
+                return {}
+        except Exception:
+            return {}
+
+        def entropy(points: np.ndarray) -> float:
+            return float(self.training_env.env_method("coverage_entropy", points, indices=[0])[0])
+
+        out = {
+            "goals/skewed_entropy": entropy(self.buffer.sample_skewed_goals(self.entropy_samples)),
+            "goals/visited_entropy": entropy(self.buffer.sample_density_data(self.entropy_samples, skewed=False)),
+        }
+        if self.buffer.prior_goals is not None:
+            out["goals/prior_entropy"] = entropy(self.buffer.sample_prior_goals(self.entropy_samples))
+        return out
+
+    # ------------------------------------------------------------------ checkpoints
+    def save(self, path: str) -> None:
+        """Save the VAE, its optimizer and the schedule position."""
+        assert self.vae is not None
+        extra = {
+            "last_train_step": -1 if self.last_train_step is None else int(self.last_train_step),
+            "n_trainings": int(self.n_trainings),
+            "num_timesteps": int(getattr(getattr(self, "model", None), "num_timesteps", 0)),
+        }
+        save_vae(path, self.vae, self.optimizer, extra=extra)
+
+    def load(self, path: str) -> None:
+        """Restore a VAE saved by :meth:`save` (model, optimizer and schedule position)."""
+        vae, checkpoint = load_vae(path, device=self.device)
+        self.vae = vae
+        self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+        if checkpoint.get("optimizer") is not None:
+            self.optimizer.load_state_dict(checkpoint["optimizer"])
+        extra = checkpoint.get("extra") or {}
+        last = int(extra.get("last_train_step", -1))
+        self.last_train_step = None if last < 0 else last
+        self.n_trainings = int(extra.get("n_trainings", 0))

@@ -1,0 +1,221 @@
+"""``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
+and ``oracle`` (the Four Rooms entropy experiment of App. C.2).
+
+``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
+runs rl_zoo3's training with ``zoo_configs/<algo>.yml``. A config file holds one entry per env id
+(the Skew-Fit configuration) and variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
+RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, --seed, -f,
+--tensorboard-log, -params, --progress, -conf, --eval-freq, ...).
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import os
+import sys
+import types
+from importlib import resources
+from typing import Any
+
+DEFAULT_ENV = "SkewFit/FourRooms-v0"
+DEFAULT_ALGO = "sac"
+ENV_PACKAGE = "sb3_skewfit.envs"
+
+
+class CLIError(Exception):
+    """A user error: printed as one line, exit status 2."""
+
+
+def config_dir() -> str:
+    """The folder of the bundled zoo configs (inside the installed package)."""
+    return str(resources.files("sb3_skewfit.zoo_configs"))
+
+
+def default_config(algo: str) -> str:
+    path = os.path.join(config_dir(), f"{algo}.yml")
+    if not os.path.isfile(path):
+        available = sorted(f[:-4] for f in os.listdir(config_dir()) if f.endswith(".yml"))
+        raise CLIError(f"no bundled config for --algo {algo!r}: bundled configs exist for {available} (or pass -conf FILE)")
+    return path
+
+
+def check_algo(algo: str) -> None:
+    from rl_zoo3 import ALGOS
+
+    if algo not in ALGOS:
+        raise CLIError(f"unknown --algo {algo!r}: use one of {sorted(ALGOS)}")
+
+
+def check_env_id(env_id: str) -> None:
+    import gymnasium as gym
+
+    import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
+
+    if env_id not in gym.envs.registry:
+        close = difflib.get_close_matches(env_id, list(gym.envs.registry), n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise CLIError(f"unknown --env {env_id!r}: not a registered gymnasium env id{hint}")
+
+
+def variant_key(env_id: str, variant: str | None) -> str:
+    return env_id if not variant else f"{env_id}#{variant}"
+
+
+def config_entries(config: dict[str, Any], env_id: str) -> list[str]:
+    return sorted(k.split("#", 1)[1] for k in config if k.startswith(env_id + "#"))
+
+
+def _make_experiment_manager(variant: str | None):
+    """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer and VAE saving."""
+    import rl_zoo3.exp_manager as exp_manager_module
+    import yaml
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    import sb3_skewfit
+    import sb3_skewfit.buffer
+    import sb3_skewfit.callbacks
+    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.callbacks import VAETrainingCallback
+
+    # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
+    exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
+    exp_manager_module.sb3_skewfit = sb3_skewfit
+
+    class SkewFitExperimentManager(ExperimentManager):
+        def read_hyperparameters(self):
+            if not (self.config.endswith(".yml") or self.config.endswith(".yaml")):
+                return super().read_hyperparameters()
+            with open(self.config) as f:
+                entries = yaml.safe_load(f)
+            env_id = self.env_name.gym_id
+            key = variant_key(env_id, variant)
+            if key not in entries:
+                if variant:
+                    raise CLIError(
+                        f"no --variant {variant!r} for {env_id} in {self.config}: "
+                        f"variants are {config_entries(entries, env_id)}"
+                    )
+                if "default" not in entries:
+                    raise CLIError(f"no hyperparameters for {env_id} in {self.config}: entries are {sorted(entries)}")
+                key = "default"
+            # rl_zoo3 reads the file again and picks the env id's entry: hand it the chosen one.
+            selected = {env_id: entries[key]}
+            exp_manager_module.yaml = types.SimpleNamespace(safe_load=lambda _f: selected)
+            try:
+                return super().read_hyperparameters()
+            finally:
+                exp_manager_module.yaml = yaml
+
+        def create_callbacks(self):
+            super().create_callbacks()
+            for cb in self.callbacks:
+                if isinstance(cb, VAETrainingCallback):
+                    if cb.save_path is None:
+                        cb.save_path = self.save_path
+                    if self.save_freq > 0 and cb.save_freq <= 0:
+                        cb.save_freq = self.save_freq  # already divided by n_envs, as the zoo's checkpoints
+                    if self.continue_training and cb.load_path is None:
+                        cb.load_path = vae_checkpoint_for(self.trained_agent)
+
+    return SkewFitExperimentManager
+
+
+def vae_checkpoint_for(agent_path: str) -> str | None:
+    """The VAE saved with a model: ``<name>_vae.pt`` beside a checkpoint, or the run's ``vae.pt``."""
+    stem = agent_path[:-4] if agent_path.endswith(".zip") else agent_path
+    for candidate in (stem + "_vae.pt", os.path.join(os.path.dirname(agent_path), "vae.pt")):
+        if os.path.isfile(candidate):
+            return candidate
+    return None
+
+
+def _zoo_argv(rest: list[str], algo: str, env_id: str, has_conf: bool, algo_flag: str) -> list[str]:
+    argv = [algo_flag, algo, "--env", env_id, *rest]
+    if not has_conf:
+        argv += ["-conf", default_config(algo)]
+    if "--gym-packages" not in rest:
+        argv += ["--gym-packages", ENV_PACKAGE]
+    return argv
+
+
+def cmd_train(argv: list[str]) -> None:
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--algo", default=DEFAULT_ALGO)
+    pre.add_argument("--env", default=DEFAULT_ENV)
+    pre.add_argument("--variant", default=None)
+    pre.add_argument("-h", "--help", action="store_true")
+    args, rest = pre.parse_known_args(argv)
+    if args.help:
+        print(__doc__)
+        print("rl_zoo3 flags:\n")
+    check_algo(args.algo)
+    check_env_id(args.env)
+    has_conf = any(a in ("-conf", "--conf-file") for a in rest)
+    if not has_conf:
+        default_config(args.algo)  # a clear error before the zoo starts
+    import rl_zoo3.train
+
+    rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant)
+    sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
+    rl_zoo3.train.train()
+
+
+def cmd_enjoy(argv: list[str]) -> None:
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--algo", default=DEFAULT_ALGO)
+    pre.add_argument("--env", default=DEFAULT_ENV)
+    args, rest = pre.parse_known_args(argv)
+    check_algo(args.algo)
+    check_env_id(args.env)
+    import rl_zoo3.enjoy
+
+    original = rl_zoo3.enjoy.get_saved_hyperparams
+
+    def saved_hyperparams(*a, **kw):
+        hyperparams, stats_path = original(*a, **kw)
+        # rl_zoo3 passes the env to ``load`` only for "HerReplayBuffer" configs; ours is a subclass.
+        if "SkewFitReplayBuffer" in str(hyperparams.get("replay_buffer_class", "")):
+            hyperparams["replay_buffer_class"] = "HerReplayBuffer"
+        return hyperparams, stats_path
+
+    rl_zoo3.enjoy.get_saved_hyperparams = saved_hyperparams
+    sys.argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, *rest]
+    if "--gym-packages" not in rest:
+        sys.argv += ["--gym-packages", ENV_PACKAGE]
+    rl_zoo3.enjoy.enjoy()
+
+
+def cmd_oracle(argv: list[str]) -> None:
+    from sb3_skewfit.oracle import main as oracle_main
+
+    oracle_main(argv)
+
+
+COMMANDS = {"train": cmd_train, "enjoy": cmd_enjoy, "oracle": cmd_oracle}
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ...\n\n{__doc__}")
+        sys.exit(0 if argv else 2)
+    command, rest = argv[0], argv[1:]
+    if command not in COMMANDS:
+        print(f"sb3_skewfit: error: unknown command {command!r}: use one of {sorted(COMMANDS)}", file=sys.stderr)
+        sys.exit(2)
+    try:
+        COMMANDS[command](rest)
+    except CLIError as e:
+        print(f"sb3_skewfit {command}: error: {e}", file=sys.stderr)
+        sys.exit(2)
+    except (ValueError, FileNotFoundError, TypeError, KeyError) as e:
+        if os.environ.get("SB3_SKEWFIT_DEBUG"):
+            raise
+        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        print(f"sb3_skewfit {command}: error: {message} (set SB3_SKEWFIT_DEBUG=1 for the traceback)", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()
