@@ -293,7 +293,8 @@ class VAE(nn.Module, abc.ABC):
         :param x: a batch in the data space, B samples
         :param n_samples: N, the number of latents per sample (App. C.1 uses 10)
         :param estimator: ``"iwae"`` or ``"elbo"``
-        :param chunk_size: samples per decoder call group, N * chunk_size latents per call
+        :param chunk_size: inputs per chunk; the decoder runs once per chunk, on
+            N * chunk_size latents
             (``None``: ``default_chunk_size`` of the model)
         :param eps: optional standard normal noise of shape (n_samples, B, latent_dim):
             z_i = mu + std * eps[i]; for reproducible estimates

@@ -1,0 +1,153 @@
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3 import SAC, HerReplayBuffer
+from stable_baselines3.common.env_util import make_vec_env
+
+import sb3_skewfit.envs  # noqa: F401
+from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.callbacks import SCHEDULES, VAETrainingCallback, resolve_schedule
+from sb3_skewfit.envs.four_rooms import FourRoomsEnv
+from sb3_skewfit.exploration import ExplorationGoalVecEnv
+from sb3_skewfit.vae import MlpVAE
+
+
+def test_presets_follow_the_appendix():
+    # App. C.5 schedule 2: MLE every 500 steps x 1000 batches for 5K steps, Skew-Fit every 500 x 200
+    # until 50K, then every 1000 x 200.
+    assert resolve_schedule("c5_2") == [
+        {"until": 5000, "every": 500, "batches": 1000, "skew": False},
+        {"until": 50000, "every": 500, "batches": 200, "skew": True},
+        {"until": None, "every": 1000, "batches": 200, "skew": True},
+    ]
+    assert resolve_schedule("c5_1")[1] == {"until": None, "every": 500, "batches": 200, "skew": True}
+    assert resolve_schedule("c5_3")[0] == {"until": 40000, "every": 4000, "batches": 1000, "skew": False}
+    assert SCHEDULES["four_rooms"]["batch_size"] == 256 and SCHEDULES["c5_1"]["batch_size"] == 64
+    cb = VAETrainingCallback(schedule="c5_2")
+    assert cb.batch_size == 64
+    assert cb.phase_at(0)["batches"] == 1000 and cb.phase_at(4999)["skew"] is False
+    assert cb.phase_at(5000)["skew"] is True and cb.phase_at(60000)["every"] == 1000
+
+
+@pytest.mark.parametrize(
+    "schedule, match",
+    [
+        ("c7", "unknown VAE schedule"),
+        ([], "at least one phase"),
+        ([{"until": None, "every": 0, "batches": 1}], "every"),
+        ([{"until": None, "every": 10, "batches": 1}, {"until": None, "every": 1, "batches": 1}], "only the last"),
+        ([{"until": 10, "every": 1, "batches": 1}, {"until": 5, "every": 1, "batches": 1}], "increasing"),
+        ([{"every": 1, "batches": 1, "often": True}], "unknown keys"),
+    ],
+)
+def test_bad_schedules(schedule, match):
+    with pytest.raises(ValueError, match=match):
+        resolve_schedule(schedule)
+
+
+def test_requires_skewfit_buffer():
+    env = FourRoomsEnv()
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=HerReplayBuffer, buffer_size=100, learning_starts=10)
+    with pytest.raises(TypeError, match="SkewFitReplayBuffer"):
+        model.learn(20, callback=VAETrainingCallback())
+
+
+class _FixedGoals:
+    """A goal sampler that always proposes the same goal."""
+
+    def __init__(self, goal):
+        self.goal = np.asarray(goal, dtype=np.float32)
+
+    def sample_exploration_goals(self, n, source="skewed"):
+        return np.repeat(self.goal[None], n, axis=0)
+
+
+def test_exploration_goals_replace_env_goals_and_rewards():
+    venv = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=2, seed=0), source="skewed")
+    obs = venv.reset()
+    assert not np.allclose(obs["desired_goal"], [5.0, 5.0])  # no sampler: the env's own goals
+    venv.attach(_FixedGoals([5.0, 5.0]))
+    obs = venv.reset()
+    np.testing.assert_allclose(obs["desired_goal"], [[5.0, 5.0]] * 2)
+    seen_done = False
+    for _ in range(25):
+        obs, rewards, dones, infos = venv.step(np.zeros((2, 2), dtype=np.float32))
+        np.testing.assert_allclose(obs["desired_goal"], [[5.0, 5.0]] * 2)
+        achieved = obs["achieved_goal"].copy()
+        for i in np.flatnonzero(dones):
+            seen_done = True
+            terminal = infos[i]["terminal_observation"]
+            np.testing.assert_allclose(terminal["desired_goal"], [5.0, 5.0])
+            achieved[i] = terminal["achieved_goal"]
+        np.testing.assert_allclose(rewards, -np.linalg.norm(achieved - 5.0, axis=-1), rtol=1e-5)
+    assert seen_done and venv.n_exploration_goals >= 4
+
+
+def test_bad_exploration_source():
+    with pytest.raises(ValueError, match="exploration goal source"):
+        ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=1), source="uniform")
+
+
+def make_model(tmp_path, alpha=-1.0, seed=0):
+    venv = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=1, seed=seed), source="skewed")
+    model = SAC(
+        "MultiInputPolicy",
+        venv,
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=alpha),
+        learning_starts=200,
+        batch_size=64,
+        buffer_size=5000,
+        policy_kwargs=dict(net_arch=[32, 32]),
+        seed=seed,
+    )
+    callback = VAETrainingCallback(
+        schedule=[
+            {"until": 400, "every": 200, "batches": 30, "skew": False},
+            {"until": None, "every": 300, "batches": 20, "skew": True},
+        ],
+        batch_size=64,
+        vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=4),
+        save_path=str(tmp_path),
+        save_freq=500,
+        entropy_samples=500,
+    )
+    return model, callback, venv
+
+
+def test_sac_skewfit_four_rooms_end_to_end(tmp_path):
+    th.manual_seed(0)
+    model, callback, venv = make_model(tmp_path)
+    model.learn(1500, callback=callback)
+    buffer = model.replay_buffer
+    steps = [h["num_timesteps"] for h in callback.history]
+    # First training when the first episode (20 steps) ends, then per schedule.
+    assert steps[0] == 20
+    assert all(b - a >= 200 for a, b in zip(steps, steps[1:]))
+    assert [h["vae/skewed_training"] for h in callback.history][:2] == [0.0, 0.0]
+    assert callback.history[-1]["vae/skewed_training"] == 1.0
+    assert buffer.skew_active and buffer.n_refreshes >= len(steps)
+    assert 0 < callback.history[-1]["skew/ess_fraction"] <= 1
+    for key in ("goals/skewed_entropy", "goals/visited_entropy", "goals/prior_entropy", "vae/loss", "vae/kl"):
+        assert np.isfinite(callback.history[-1][key])
+    assert venv.n_exploration_goals > 0
+    # Every stored slot of a complete episode has a finite log density after the last refresh.
+    in_table = buffer._in_table & (buffer.ep_length > 0)
+    assert np.isfinite(buffer.log_density[in_table]).all()
+    # VAE checkpoints: periodic and final; loading restores the weights and schedule position.
+    assert (tmp_path / "rl_model_1000_steps_vae.pt").is_file() and (tmp_path / "vae.pt").is_file()
+    restored = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"))
+    restored.model = model
+    restored._init_callback()
+    for a, b in zip(callback.vae.state_dict().values(), restored.vae.state_dict().values()):
+        th.testing.assert_close(a, b)
+    assert restored.last_train_step == callback.last_train_step
+    assert restored.n_trainings == callback.n_trainings
+    assert restored.optimizer.state_dict()["state"].keys() == callback.optimizer.state_dict()["state"].keys()
+
+
+def test_density_model_must_match_goal_space(tmp_path):
+    model, _, _ = make_model(tmp_path)
+    cb = VAETrainingCallback(vae=MlpVAE(3))
+    with pytest.raises(ValueError, match=r"\(3,\).*\(2,\)"):
+        model.learn(10, callback=cb)

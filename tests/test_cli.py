@@ -1,0 +1,78 @@
+import os
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from sb3_skewfit.cli import config_dir, vae_checkpoint_for
+
+CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
+# A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
+FAST = [
+    "-params",
+    "policy_kwargs:dict(net_arch=[32,32])",
+    "learning_starts:100",
+    "batch_size:64",
+    "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
+    "vae_kwargs=dict(hidden_sizes=[32, 32]), entropy_samples=200)}]",
+]
+
+
+def run(args, cwd, timeout=300):
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    env.pop("SB3_SKEWFIT_DEBUG", None)
+    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def test_bundled_configs_are_installed():
+    for algo in ("sac", "td3"):
+        path = os.path.join(config_dir(), f"{algo}.yml")
+        with open(path) as f:
+            entries = yaml.safe_load(f)
+        assert "SkewFit/FourRooms-v0" in entries and "SkewFit/FourRooms-v0#mle" in entries
+        assert "alpha=0.0" in entries["SkewFit/FourRooms-v0#mle"]["replay_buffer_kwargs"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--env", "SkewFit/FourRoom-v0"], "unknown --env 'SkewFit/FourRoom-v0'"),
+        (["train", "--algo", "sacc"], "unknown --algo 'sacc'"),
+        (["train", "--variant", "nope", "-n", "10"], "no --variant 'nope'"),
+        (["fly"], "unknown command 'fly'"),
+        (["oracle", "--alpha", "1"], "alpha"),
+    ],
+)
+def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
+    result = run(args, tmp_path, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
+
+
+def test_train_then_enjoy_and_resume(tmp_path):
+    result = run(["train", "--algo", "sac", "-n", "300", "--seed", "1", "-f", "logs", "--save-freq", "200",
+                  "--eval-freq", "-1", *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
+    assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file()
+    assert (run_dir / "vae.pt").is_file() and (run_dir / "rl_model_200_steps_vae.pt").is_file()
+    assert vae_checkpoint_for(str(run_dir / "rl_model_200_steps.zip")) == str(run_dir / "rl_model_200_steps_vae.pt")
+
+    result = run(["enjoy", "--algo", "sac", "-f", "logs", "--no-render", "-n", "30"], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+
+    # Continue training from the checkpoint: the VAE saved beside it is restored.
+    result = run(["train", "--algo", "sac", "-n", "150", "-f", "logs", "--eval-freq", "-1", "--verbose", "0",
+                  "-i", str(run_dir / "rl_model_200_steps.zip"), *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+
+
+def test_td3_and_mle_variant(tmp_path):
+    result = run(["train", "--algo", "td3", "--variant", "mle", "-n", "200", "-f", "logs", "--eval-freq", "-1",
+                  "--verbose", "0", *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    config = (tmp_path / "logs" / "td3" / "SkewFit-FourRooms-v0_1" / "SkewFit-FourRooms-v0" / "config.yml").read_text()
+    assert "alpha=0.0" in config
