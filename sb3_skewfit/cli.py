@@ -28,8 +28,12 @@ class CLIError(Exception):
 
 
 def config_dir() -> str:
-    """The folder of the bundled zoo configs (inside the installed package)."""
-    return str(resources.files("sb3_skewfit.zoo_configs"))
+    """The folder of the bundled zoo configs: inside the installed package, or the source tree's
+    top-level ``zoo_configs/`` when the package is imported from a checkout."""
+    try:
+        return str(resources.files("sb3_skewfit.zoo_configs"))
+    except ModuleNotFoundError:
+        return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "zoo_configs")
 
 
 def default_config(algo: str) -> str:
