@@ -16,4 +16,24 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sb3_skewfit.version import __version__  # noqa: E402
 
-__all__ = ["__version__"]
+# Public names, imported on first use so that registering the envs (``import sb3_skewfit.envs``,
+# e.g. in SubprocVecEnv workers) does not import torch and SB3.
+_EXPORTS = {
+    "SkewFitReplayBuffer": "sb3_skewfit.buffer",
+    "VAETrainingCallback": "sb3_skewfit.callbacks",
+    "ExplorationGoalVecEnv": "sb3_skewfit.exploration",
+    "MlpVAE": "sb3_skewfit.vae",
+    "ConvVAE": "sb3_skewfit.vae",
+    "load_vae": "sb3_skewfit.vae",
+    "save_vae": "sb3_skewfit.vae",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        import importlib
+
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'sb3_skewfit' has no attribute {name!r}")

@@ -155,6 +155,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.skew_active = False
         self.prior_goals: np.ndarray | None = None
         self.n_refreshes = 0
+        self.n_complete_episodes = 0
         self.refresh_stats: dict[str, float] = {}
 
     # ------------------------------------------------------------------ storage
@@ -171,6 +172,16 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.log_density[self.pos] = np.nan
         self._in_table[self.pos] = False
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def _compute_episode_length(self, env_idx: int) -> None:
+        super()._compute_episode_length(env_idx)
+        self.n_complete_episodes += 1
+
+    @property
+    def has_complete_episode(self) -> bool:
+        """Whether an episode has ended since the buffer was created (O(1), unlike scanning
+        ``ep_length``; an ended episode stays sampleable until the ring overwrites it)."""
+        return self.n_complete_episodes > 0
 
     def valid_slots(self) -> np.ndarray:
         """Flat (pos * n_envs + env) indices of transitions of complete episodes (never in progress)."""
@@ -263,13 +274,14 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         Draws whose slot was overwritten since the last refresh are redrawn; before the first
         refresh (or if redraws keep failing) they fall back to uniform over valid slots.
         """
-        valid_mask = (self.ep_length > 0) & self._in_table
         flat = np.empty(n, dtype=np.int64)
         todo = np.arange(n)
         if self._sir is not None:
+            ep_length, in_table = self.ep_length.reshape(-1), self._in_table.reshape(-1)
             for _ in range(4):
                 draw = self._sir.sample(todo.size, self.rng)
-                ok = valid_mask.reshape(-1)[draw]
+                # Checked per draw (O(n)), never over the whole buffer.
+                ok = (ep_length[draw] > 0) & in_table[draw]
                 flat[todo[ok]] = draw[ok]
                 todo = todo[~ok]
                 if todo.size == 0:
@@ -311,7 +323,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
 
     def sample_exploration_goals(self, n: int, source: str = "skewed") -> np.ndarray | None:
         """Goals to explore towards (Alg. 2 l. 5-6); None while the buffer has no complete episode."""
-        if self.ep_length.max() == 0 and not (source == "prior" and self.prior_goals is not None):
+        if not (source == "prior" and self.prior_goals is not None) and not self.has_complete_episode:
             return None
         if source == "skewed":
             return self.sample_skewed_goals(n)

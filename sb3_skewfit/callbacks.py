@@ -236,7 +236,7 @@ class VAETrainingCallback(BaseCallback):
 
     def _on_rollout_end(self) -> None:
         t = self.model.num_timesteps - self.start_step
-        if t < 0 or self.buffer.ep_length.max() == 0:
+        if t < 0 or not self.buffer.has_complete_episode:
             return
         phase = self.phase_at(t)
         if self.last_train_step is None or t - self.last_train_step >= phase["every"]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import atexit
 import os
+import sys
 import weakref
 from collections.abc import Mapping
 from typing import Any, Union
@@ -53,6 +54,22 @@ def _close_live_renderers() -> None:
 
 class RenderingBackendError(RuntimeError):
     """No usable OpenGL backend for MuJoCo's offscreen renderer."""
+
+
+_GL_INHERITED_THROUGH_FORK = False
+
+
+def _note_fork() -> None:
+    # A child forked after the parent initialised EGL inherits a driver state whose threads did not
+    # survive the fork: creating a context there hangs. Remember it, to raise instead.
+    global _GL_INHERITED_THROUGH_FORK
+    egl = sys.modules.get("mujoco.egl")
+    if egl is not None and getattr(egl, "EGL_DISPLAY", None) is not None:
+        _GL_INHERITED_THROUGH_FORK = True
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_note_fork)
 
 
 def _one_line(text: object) -> str:
@@ -188,6 +205,12 @@ class OffscreenRenderer:
         self._pid: int | None = None
 
     def _create(self) -> mujoco.Renderer:
+        if _GL_INHERITED_THROUGH_FORK:
+            raise RenderingBackendError(
+                "This process was forked after its parent had created an EGL context, and MuJoCo cannot render in it: "
+                "create SubprocVecEnv with start_method='forkserver' (SB3's default on Linux) or 'spawn', "
+                "or render nothing in the parent before forking."
+            )
         vis = self.model.vis
         saved = {
             "offwidth": vis.global_.offwidth,
@@ -245,6 +268,11 @@ class OffscreenRenderer:
     def close(self) -> None:
         """Free the GL context (a later :meth:`render` creates a new one)."""
         if self._renderer is not None and self._pid == os.getpid():
+            # mujoco's Renderer.close frees its MjrContext in whatever GL context is current, which
+            # deletes another live renderer's buffers (same object ids): make ours current first.
+            gl_context = getattr(self._renderer, "_gl_context", None)
+            if gl_context is not None:
+                gl_context.make_current()
             self._renderer.close()
         _LIVE_RENDERERS.discard(self)
         self._renderer = None

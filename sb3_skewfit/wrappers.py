@@ -110,7 +110,7 @@ class FetchGoalAdapter:
 
     def __init__(self, object_joint: str = "object0:joint", camera: CameraSpec = None) -> None:
         self.object_joint = object_joint
-        self.default_camera = camera or {"lookat": (1.32, 0.75, 0.45), "distance": 0.62, "azimuth": 180.0, "elevation": -55.0}
+        self.default_camera = camera or {"lookat": (1.3, 0.75, 0.42), "distance": 0.72, "azimuth": 150.0, "elevation": -45.0}
         self._addr: tuple[int, int] | None = None
 
     def _object_addr(self, model: mujoco.MjModel) -> tuple[int, int]:

@@ -226,7 +226,7 @@ def _hand_xml(spec: SceneSpec, c: dict[str, str]) -> str:
     wl = spec.wrist_length
     if spec.task == "pusher":
         tip = f'<geom name="hand_tip" type="cylinder" size="{_fmt(r, 0.015)}" rgba="{c["hand"]}"/>'
-        wrist_radius = 0.5 * r
+        wrist_radius = 0.3 * r  # thin, so the fingertip reads as a blue disc from above
     elif spec.task == "door":
         tip = f'<geom name="hand_tip" type="sphere" size="{_fmt(r)}" rgba="{c["hand"]}"/>'
         wrist_radius = 0.5 * r
