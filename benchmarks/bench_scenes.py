@@ -10,6 +10,7 @@ Measures, for each registered image goal env:
 Prints a markdown table. Example::
 
     python benchmarks/bench_scenes.py --steps 2000 --contact-sheet docs/contact_sheet.png
+    python benchmarks/bench_scenes.py --no-bench --contact-sheet docs/contact_sheet.png  # sheet only
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--contact-sheet", default=None, help="write a PNG of observations and goal images here")
     parser.add_argument("--sheet-columns", type=int, default=4, help="(observation, goal) pairs per scene")
+    parser.add_argument("--no-bench", action="store_true", help="only write the contact sheet")
     return parser.parse_args()
 
 
@@ -125,6 +127,10 @@ def contact_sheet(ids: list[str], columns: int, seed: int, path: str) -> None:
 
 def main() -> None:
     args = parse_args()
+    if args.no_bench:
+        if args.contact_sheet:
+            contact_sheet(args.ids, args.sheet_columns, args.seed, args.contact_sheet)
+        return
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
     header = "| env | state step ms | 48 px frame ms | goal image ms | DummyVecEnv(1) steps/s |"
     sep = "|---|---|---|---|---|"

@@ -543,11 +543,22 @@ def _fetch_needs_joint_fix() -> bool:
 _FETCH_CLASSES: dict[str, type] = {}
 
 
-def make_fetch_env(task: str = "push", **kwargs: Any) -> gym.Env:
+def _hide_mocap_geoms(env: gym.Env) -> gym.Env:
+    # Fetch draws its mocap target as 1 m long green cross-hair boxes: a debugging aid that would
+    # cut across every frame. Make them transparent (they never collide).
+    model = env.unwrapped.model
+    for geom in range(model.ngeom):
+        if model.body_mocapid[model.geom_bodyid[geom]] >= 0:
+            model.geom_rgba[geom, 3] = 0.0
+    return env
+
+
+def make_fetch_env(task: str = "push", *, hide_mocap: bool = True, **kwargs: Any) -> gym.Env:
     """Build gymnasium-robotics ``FetchPush-v4`` / ``FetchPickAndPlace-v4`` (no time limit), with
     its joint helpers replaced where the installed mujoco breaks them.
 
     :param task: ``"push"`` or ``"pick_and_place"``
+    :param hide_mocap: make the green cross-hair of the mocap target invisible
     :param kwargs: passed to the Fetch env (e.g. ``reward_type="dense"``)
     :return: the env
     """
@@ -558,7 +569,8 @@ def make_fetch_env(task: str = "push", **kwargs: Any) -> gym.Env:
     else:
         raise ValueError(f"task must be 'push' or 'pick_and_place', got {task!r}")
     if not _fetch_needs_joint_fix():
-        return base(**kwargs)
+        env = base(**kwargs)
+        return _hide_mocap_geoms(env) if hide_mocap else env
     if task not in _FETCH_CLASSES:
         utils = _fetch_utils()
 
@@ -569,4 +581,5 @@ def make_fetch_env(task: str = "push", **kwargs: Any) -> gym.Env:
             pass
 
         _FETCH_CLASSES[task] = type(base.__name__, (base,), {"_utils": property(_get_utils, _set_utils)})
-    return _FETCH_CLASSES[task](**kwargs)
+    env = _FETCH_CLASSES[task](**kwargs)
+    return _hide_mocap_geoms(env) if hide_mocap else env

@@ -18,21 +18,22 @@ _register("SkewFit/FourRooms-v0", "sb3_skewfit.envs.four_rooms:FourRoomsEnv", ma
 _register("SkewFit/Pusher-v0", "sb3_skewfit.envs.scenes:PusherEnv", max_episode_steps=50)
 _register("SkewFit/Door-v0", "sb3_skewfit.envs.scenes:DoorEnv", max_episode_steps=100)
 _register("SkewFit/Pickup-v0", "sb3_skewfit.envs.scenes:PickupEnv", max_episode_steps=50)
-_register("SkewFit/VisualPusher-v0", "sb3_skewfit.wrappers:make_image_goal_env", max_episode_steps=50, kwargs={"base": "SkewFit/Pusher-v0"})
-_register("SkewFit/VisualDoor-v0", "sb3_skewfit.wrappers:make_image_goal_env", max_episode_steps=100, kwargs={"base": "SkewFit/Door-v0"})
-_register("SkewFit/VisualPickup-v0", "sb3_skewfit.wrappers:make_image_goal_env", max_episode_steps=50, kwargs={"base": "SkewFit/Pickup-v0"})
+_image_goal_env = "sb3_skewfit.wrappers:make_image_goal_env"
+_register("SkewFit/VisualPusher-v0", _image_goal_env, max_episode_steps=50, kwargs={"base": "SkewFit/Pusher-v0"})
+_register("SkewFit/VisualDoor-v0", _image_goal_env, max_episode_steps=100, kwargs={"base": "SkewFit/Door-v0"})
+_register("SkewFit/VisualPickup-v0", _image_goal_env, max_episode_steps=50, kwargs={"base": "SkewFit/Pickup-v0"})
 # App. D "Ant", path length 300 (Table 4).
 _register("SkewFit/AntGoal-v0", "sb3_skewfit.envs.ant_goal:AntGoalEnv", max_episode_steps=300)
 # gymnasium-robotics Fetch tasks through the same image goal wrapper (not in the paper); 50 steps as Fetch.
 _register(
     "SkewFit/VisualFetchPush-v0",
-    "sb3_skewfit.wrappers:make_image_goal_env",
+    _image_goal_env,
     max_episode_steps=50,
     kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "push"}},
 )
 _register(
     "SkewFit/VisualFetchPickAndPlace-v0",
-    "sb3_skewfit.wrappers:make_image_goal_env",
+    _image_goal_env,
     max_episode_steps=50,
     kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "pick_and_place"}},
 )

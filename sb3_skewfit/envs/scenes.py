@@ -71,6 +71,8 @@ class SceneSpec:
     :param arm_base: shoulder position of the visible arm
     :param arm_lengths: upper-arm and forearm lengths (the arm must reach every hand position)
     :param wrist_length: length of the vertical wrist between the hand and the forearm
+    :param arm_bend: direction the elbow bends towards (``(0, 0, 1)``: elbow up; a horizontal
+        direction with ``arm_base`` at wrist height gives a SCARA-like arm that stays low)
     :param timestep: physics time step (the env step is ``frame_skip`` of these)
     :param puck_radius: pusher: puck radius (large enough to cover dozens of pixels at 48 px)
     :param puck_half_height: pusher: half the puck height
@@ -104,6 +106,7 @@ class SceneSpec:
     arm_base: Vec3 = (0.0, 0.4, 0.22)
     arm_lengths: Vec2 = (0.32, 0.32)
     wrist_length: float = 0.12
+    arm_bend: Vec3 = (0.0, 0.0, 1.0)
     timestep: float = 0.005
     puck_radius: float = 0.045
     puck_half_height: float = 0.015
@@ -154,13 +157,16 @@ def _camera_frame(camera: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.nd
     return pos, right, up
 
 
-def arm_elbow(shoulder: Sequence[float], wrist: Sequence[float], lengths: Sequence[float]) -> tuple[float, float, float]:
-    """Elbow position of a two-link arm reaching from ``shoulder`` to ``wrist``, bent upwards in the
-    vertical plane through both (analytic inverse kinematics; plain floats, called every step).
+def arm_elbow(
+    shoulder: Sequence[float], wrist: Sequence[float], lengths: Sequence[float], bend: Sequence[float] = (0.0, 0.0, 1.0)
+) -> tuple[float, float, float]:
+    """Elbow position of a two-link arm reaching from ``shoulder`` to ``wrist``, bent towards
+    ``bend`` in the plane through both (analytic inverse kinematics; plain floats, called every step).
 
     :param shoulder: shoulder position
     :param wrist: wrist position
     :param lengths: upper-arm and forearm lengths
+    :param bend: direction the elbow bends towards
     :return: the elbow position
     """
     l1, l2 = lengths
@@ -168,8 +174,10 @@ def arm_elbow(shoulder: Sequence[float], wrist: Sequence[float], lengths: Sequen
     d = math.sqrt(dx * dx + dy * dy + dz * dz)
     ux, uy, uz = (dx / d, dy / d, dz / d) if d > 1e-9 else (0.0, 0.0, -1.0)
     d = min(max(d, abs(l1 - l2) + 1e-6), (l1 + l2) * (1 - 1e-6))
-    # Unit vector normal to the arm direction, in the vertical plane, pointing up.
-    nx, ny, nz = -uz * ux, -uz * uy, 1.0 - uz * uz
+    # Unit vector normal to the arm direction, in the plane of the arm and ``bend``.
+    bx, by, bz = bend
+    dot = bx * ux + by * uy + bz * uz
+    nx, ny, nz = bx - dot * ux, by - dot * uy, bz - dot * uz
     norm = math.sqrt(nx * nx + ny * ny + nz * nz)
     if norm < 1e-9:
         nx, ny, nz, norm = 1.0, 0.0, 0.0, 1.0
@@ -202,7 +210,7 @@ def segment_pose(start: Sequence[float], end: Sequence[float]) -> tuple[tuple[fl
 
 def _arm_xml(spec: SceneSpec, rgba: str) -> str:
     wrist = (spec.hand_start[0], spec.hand_start[1], spec.hand_start[2] + spec.wrist_length)
-    elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths)
+    elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths, spec.arm_bend)
     radius = 0.012
     lines = [
         f'    <geom name="arm_base" type="cylinder" size="0.05 {_fmt(spec.arm_base[2] / 2)}" '
@@ -225,8 +233,13 @@ def _hand_xml(spec: SceneSpec, c: dict[str, str]) -> str:
     r = spec.hand_radius
     wl = spec.wrist_length
     if spec.task == "pusher":
-        tip = f'<geom name="hand_tip" type="cylinder" size="{_fmt(r, 0.015)}" rgba="{c["hand"]}"/>'
-        wrist_radius = 0.3 * r  # thin, so the fingertip reads as a blue disc from above
+        # Seen from above the forearm ends over the fingertip: a cap in the hand colour on top of the
+        # wrist keeps the hand position visible in every frame.
+        tip = (
+            f'<geom name="hand_tip" type="cylinder" size="{_fmt(r, 0.015)}" rgba="{c["hand"]}"/>\n'
+            f'      <geom name="hand_cap" type="sphere" size="{_fmt(0.9 * r)}" pos="0 0 {_fmt(wl)}" rgba="{c["hand"]}"/>'
+        )
+        wrist_radius = 0.3 * r
     elif spec.task == "door":
         tip = f'<geom name="hand_tip" type="sphere" size="{_fmt(r)}" rgba="{c["hand"]}"/>'
         wrist_radius = 0.5 * r
@@ -279,8 +292,10 @@ def _object_xml(spec: SceneSpec, c: dict[str, str]) -> tuple[str, str, str]:
         body = (
             f"{walls}\n"
             f'    <body name="puck" pos="0 0 {_fmt(hh + 0.001)}">\n'
-            f'      <joint name="puck_x" type="slide" axis="1 0 0" range="{_fmt(xl, xh)}" damping="{_fmt(spec.puck_damping)}"/>\n'
-            f'      <joint name="puck_y" type="slide" axis="0 1 0" range="{_fmt(yl, yh)}" damping="{_fmt(spec.puck_damping)}"/>\n'
+            f'      <joint name="puck_x" type="slide" axis="1 0 0" range="{_fmt(xl, xh)}" '
+            f'damping="{_fmt(spec.puck_damping)}"/>\n'
+            f'      <joint name="puck_y" type="slide" axis="0 1 0" range="{_fmt(yl, yh)}" '
+            f'damping="{_fmt(spec.puck_damping)}"/>\n'
             f'      <geom name="puck" type="cylinder" size="{_fmt(r, hh)}" mass="0.1" rgba="{c["object"]}"/>\n'
             '      <site name="object_site" size="0.005" group="4"/>\n'
             "    </body>"
@@ -349,6 +364,7 @@ def build_scene_xml(spec: SceneSpec) -> str:
     cam_pos, cam_right, cam_up = _camera_frame(spec.camera)
     tx, ty = spec.table_half_size
     obj, pairs, equality = _object_xml(spec, c)
+    fovy = _fmt(spec.camera.get("fovy", 45))
     if spec.task == "pusher":
         backdrop = ""
     else:  # side views: a backdrop behind the workspace instead of the empty background
@@ -364,7 +380,7 @@ def build_scene_xml(spec: SceneSpec) -> str:
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{_fmt(spec.timestep)}" integrator="implicitfast"/>
   <visual>
-    <global offwidth="640" offheight="480" fovy="{_fmt(spec.camera.get("fovy", 45))}"/>
+    <global offwidth="640" offheight="480" fovy="{fovy}"/>
     <quality shadowsize="0" offsamples="0" numslices="12" numstacks="6" numquads="1"/>
     <headlight ambient="0.45 0.45 0.45" diffuse="0.5 0.5 0.5" specular="0 0 0"/>
   </visual>
@@ -375,7 +391,7 @@ def build_scene_xml(spec: SceneSpec) -> str:
   </default>
   <worldbody>
     <light name="sun" directional="true" castshadow="false" pos="0 0 2" dir="0.2 0.3 -1" diffuse="0.35 0.35 0.35"/>
-    <camera name="main" pos="{_fmt(*cam_pos)}" xyaxes="{_fmt(*cam_right, *cam_up)}" fovy="{_fmt(spec.camera.get("fovy", 45))}"/>
+    <camera name="main" pos="{_fmt(*cam_pos)}" xyaxes="{_fmt(*cam_right, *cam_up)}" fovy="{fovy}"/>
     <geom name="table" type="box" size="{_fmt(tx, ty, 0.02)}" pos="0 0 -0.02" rgba="{c["table"]}"/>
 {backdrop}
 {_arm_xml(spec, c["arm"])}
@@ -413,7 +429,8 @@ def load_scene_model(spec: SceneSpec | None = None, model_path: str | os.PathLik
         try:
             return mujoco.MjModel.from_xml_path(os.fspath(model_path))
         except Exception as exc:
-            raise SceneCompileError(f"MuJoCo could not compile scene file {os.fspath(model_path)!r}: {' '.join(str(exc).split())}") from exc
+            message = " ".join(str(exc).split())
+            raise SceneCompileError(f"MuJoCo could not compile scene file {os.fspath(model_path)!r}: {message}") from exc
     if spec is None:
         raise ValueError("load_scene_model needs a SceneSpec or a model_path")
     try:
@@ -432,11 +449,13 @@ PUSHER_SCENE = SceneSpec(
     hand_low=(-0.17, -0.12, 0.016),
     hand_high=(0.17, 0.12, 0.016),
     hand_start=(0.0, -0.1, 0.016),
-    camera={"lookat": (0.0, -0.01, 0.0), "distance": 0.6, "azimuth": 90.0, "elevation": -72.0},
+    camera={"lookat": (0.0, 0.0, 0.0), "distance": 0.58, "azimuth": 90.0, "elevation": -80.0},
     table_half_size=(0.35, 0.35),
-    arm_base=(0.0, 0.42, 0.22),
-    arm_lengths=(0.34, 0.34),
+    # A low SCARA-like arm from the side: it hides the table only where it lies, not the puck's start.
+    arm_base=(0.45, 0.1, 0.136),
+    arm_lengths=(0.35, 0.35),
     wrist_length=0.12,
+    arm_bend=(0.0, -1.0, 0.0),
 )
 
 DOOR_SCENE = SceneSpec(
@@ -511,6 +530,8 @@ class TabletopGoalEnv(gym.Env):
     :param render_mode: ``None`` or ``"rgb_array"`` (``render()`` draws the main camera with the
         goal markers)
     :param render_size: (width, height) of ``render()`` frames
+    :param settle_goals: correct the env's own goals at reset into states the simulator holds
+        (:meth:`settle_goal`), as the presampled goal sets are
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
@@ -533,6 +554,7 @@ class TabletopGoalEnv(gym.Env):
         success_threshold: float | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (256, 256),
+        settle_goals: bool = True,
     ) -> None:
         if reward_type not in ("dense", "metric", "sparse"):
             raise ValueError(f"reward_type must be 'dense', 'metric' or 'sparse', got {reward_type!r}")
@@ -552,6 +574,7 @@ class TabletopGoalEnv(gym.Env):
         )
         self.render_mode = render_mode
         self.render_size = tuple(render_size)
+        self.settle_goals = bool(settle_goals)
         self._viewer = None
 
         m = self.model
@@ -664,7 +687,7 @@ class TabletopGoalEnv(gym.Env):
     def _update_arm(self, data: mujoco.MjData, hand: Sequence[float]) -> None:
         spec = self.scene
         wrist = (float(hand[0]), float(hand[1]), float(hand[2]) + spec.wrist_length)
-        elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths)
+        elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths, spec.arm_bend)
         for mocap, (a, b) in zip(self._link_mocaps, ((spec.arm_base, elbow), (elbow, wrist))):
             pos, quat = segment_pose(a, b)
             data.mocap_pos[mocap] = pos
@@ -788,7 +811,11 @@ class TabletopGoalEnv(gym.Env):
         options = options or {}
         if not self._keep_state_on_reset(seed, options):
             self._reset_simulation()
-        self.set_goal(options["goal"] if "goal" in options else self.sample_goal())
+        if "goal" in options:
+            self.set_goal(options["goal"])
+        else:
+            goal = self.sample_goal()
+            self.set_goal(self.settle_goal(goal) if self.settle_goals else goal)
         achieved = np.clip(self.achieved_state(), self.state_low, self.state_high)
         return self._get_obs(achieved), self._info(achieved)
 

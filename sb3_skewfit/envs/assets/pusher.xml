@@ -14,20 +14,21 @@
   </default>
   <worldbody>
     <light name="sun" directional="true" castshadow="false" pos="0 0 2" dir="0.2 0.3 -1" diffuse="0.35 0.35 0.35"/>
-    <camera name="main" pos="-1.13531e-17 -0.19541 0.570634" xyaxes="1 -6.12323e-17 0 5.82354e-17 0.951057 0.309017" fovy="45"/>
+    <camera name="main" pos="-6.16707e-18 -0.100716 0.571188" xyaxes="1 -6.12323e-17 0 6.03021e-17 0.984808 0.173648" fovy="45"/>
     <geom name="table" type="box" size="0.35 0.35 0.02" pos="0 0 -0.02" rgba="0.62 0.62 0.58 1"/>
 
-    <geom name="arm_base" type="cylinder" size="0.05 0.11" pos="0 0.42 0.11" rgba="0.22 0.22 0.26 1"/>
-    <body name="upper_arm" mocap="true" pos="0 0.272855 0.305137" quat="0.866258 0.499597 0 0">
-      <geom name="upper_arm" type="capsule" size="0.012 0.17" rgba="0.22 0.22 0.26 1"/>
+    <geom name="arm_base" type="cylinder" size="0.05 0.068" pos="0.45 0.1 0.068" rgba="0.22 0.22 0.26 1"/>
+    <body name="upper_arm" mocap="true" pos="0.388013 -0.0636539 0.136" quat="0.707107 0.661262 -0.250466 0">
+      <geom name="upper_arm" type="capsule" size="0.012 0.175" rgba="0.22 0.22 0.26 1"/>
     </body>
-    <body name="forearm" mocap="true" pos="0 0.0128548 0.263137" quat="0.35506 0.934843 0 0">
-      <geom name="forearm" type="capsule" size="0.012 0.17" rgba="0.22 0.22 0.26 1"/>
+    <body name="forearm" mocap="true" pos="0.163013 -0.163654 0.136" quat="0.707107 -0.257201 -0.658671 0">
+      <geom name="forearm" type="capsule" size="0.012 0.175" rgba="0.22 0.22 0.26 1"/>
     </body>
     <body name="hand" pos="0 -0.1 0.016" gravcomp="1">
       <freejoint name="hand_free"/>
       <inertial pos="0 0 0" mass="0.2" diaginertia="1e-4 1e-4 1e-4"/>
       <geom name="hand_tip" type="cylinder" size="0.025 0.015" rgba="0.15 0.35 0.95 1"/>
+      <geom name="hand_cap" type="sphere" size="0.0225" pos="0 0 0.12" rgba="0.15 0.35 0.95 1"/>
       <geom name="wrist" type="capsule" fromto="0 0 0 0 0 0.12" size="0.0075" rgba="0.22 0.22 0.26 1"/>
       <site name="grasp_site" size="0.005" group="4"/>
     </body>
