@@ -18,25 +18,36 @@ Rewards of every sampled transition, real and relabelled, are recomputed with th
 ``compute_reward`` in one vectorised call. With ``skewed_goal_fraction = prior_goal_fraction = 0``
 and ``rollout_goal_fraction = 1 / (n_sampled_goal + 1)`` it draws exactly what HerReplayBuffer
 draws from the same global numpy seed.
+
+Image keys (``frame_keys``) are kept by a :class:`~sb3_skewfit.frame_store.FrameStore` instead of
+HerReplayBuffer's ``observations`` / ``next_observations`` arrays: about one frame per transition
+instead of six for image observation, achieved goal and desired goal, reconstructed exactly. Those
+keys are then absent from ``observations`` / ``next_observations``; read stored transitions with
+:meth:`SkewFitReplayBuffer.stored_observations`.
 """
 
 from __future__ import annotations
 
 import copy
 import math
+import warnings
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3 import HerReplayBuffer
+from stable_baselines3.common.preprocessing import get_obs_shape
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
+from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
 from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, weight_entropy
 
 GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
+GOAL_ENV_KEYS = ("observation", "achieved_goal", "desired_goal")
 
 
 class DensityModel(Protocol):
@@ -65,6 +76,57 @@ def check_fractions(**fractions: float) -> dict[str, float]:
     return out
 
 
+def _is_frame_space(space: spaces.Space) -> bool:
+    return isinstance(space, spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3
+
+
+def select_frame_keys(observation_space: spaces.Dict, frame_keys: str | Sequence[str] | None) -> list[str]:
+    """The keys a :class:`SkewFitReplayBuffer` stores in its frame store.
+
+    :param observation_space: the buffer's Dict observation space
+    :param frame_keys: ``"auto"`` (the uint8 Box keys of rank 3 among observation, achieved_goal
+        and desired_goal; where their shapes differ, the largest group of equal shapes), a list of
+        keys (Box spaces of one shape and dtype), or None / ``[]`` (no frame store)
+    :return: the keys, in observation-space order
+    """
+    spaces_ = observation_space.spaces
+    if frame_keys is None:
+        return []
+    if isinstance(frame_keys, str):
+        if frame_keys != "auto":
+            raise ValueError(f"frame_keys must be 'auto', a list of keys or None, got {frame_keys!r}")
+        found = [k for k in spaces_ if k in GOAL_ENV_KEYS and _is_frame_space(spaces_[k])]
+        groups: dict[tuple, list[str]] = {}
+        for k in found:
+            groups.setdefault(spaces_[k].shape, []).append(k)
+        if not groups:
+            return []
+        return max(groups.values(), key=lambda g: (len(g), "observation" in g))
+    keys = list(frame_keys)
+    for k in keys:
+        if k not in spaces_ or not isinstance(spaces_[k], spaces.Box):
+            raise ValueError(f"frame key {k!r} is not a Box key of the observation space {list(spaces_)}")
+    if len({(spaces_[k].shape, spaces_[k].dtype) for k in keys}) > 1:
+        raise ValueError(f"frame keys must share one shape and dtype, got { {k: spaces_[k] for k in keys} }")
+    return [k for k in spaces_ if k in keys]
+
+
+def _env_episode_length(env: VecEnv | None) -> int | None:
+    """The episode length of ``env`` when it says (time limit of its spec, or a ``max_steps``)."""
+    if env is None:
+        return None
+    for name in ("spec", "_max_episode_steps", "max_steps"):
+        try:
+            value = env.get_attr(name, indices=[0])[0]
+        except Exception:
+            continue
+        if name == "spec":
+            value = getattr(value, "max_episode_steps", None)
+        if isinstance(value, (int, np.integer)) and not isinstance(value, bool) and value > 0:
+            return int(value)
+    return None
+
+
 class SkewFitReplayBuffer(HerReplayBuffer):
     """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
 
@@ -84,6 +146,19 @@ class SkewFitReplayBuffer(HerReplayBuffer):
     :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
     :param seed: seed of the SIR random generator; None draws one from numpy's global RNG (which
         SB3 seeds from the model's seed before it builds the buffer)
+    :param frame_keys: keys stored once per transition in a :class:`~sb3_skewfit.frame_store.FrameStore`
+        (exactly, about 1 frame per transition instead of 2 per key): ``"auto"`` (uint8 images of
+        rank 3 among observation / achieved_goal / desired_goal), a list of keys, or None (all keys
+        in HerReplayBuffer's arrays)
+    :param episode_frames_capacity: entries of the frame store's episode ring (first observation
+        and desired goal of each episode); None: two per episode the buffer can hold at the env's
+        time limit (:func:`~sb3_skewfit.frame_store.default_episode_frames_capacity`). When the
+        ring wraps onto a stored episode that episode is dropped (never sampled), so envs whose
+        episodes end early should pass about 2 x (buffer_size / mean episode length) + 4 x n_envs
+    :param achieved_goal_is_observation: the achieved-goal image is the observation image of the
+        same state (ImageGoalWrapper, BitFlippingEnv): it is then found among the observation
+        frames. Frames that differ are still stored exactly (as episode entries, which fill the
+        episode ring quickly); False gives achieved_goal a ring of its own (2 frames per transition)
     """
 
     def __init__(
@@ -110,6 +185,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         refresh_chunk_size: int = 4096,
         prior_pool_size: int = 10_000,
         seed: int | None = None,
+        frame_keys: str | Sequence[str] | None = "auto",
+        episode_frames_capacity: int | None = None,
+        achieved_goal_is_observation: bool = True,
     ):
         self.alpha = check_alpha(alpha)
         self.goal_fractions = check_fractions(
@@ -126,9 +204,17 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             raise ValueError(f"refresh_chunk_size must be >= 1, got {refresh_chunk_size!r}")
         if not isinstance(observation_space, spaces.Dict) or "achieved_goal" not in observation_space.spaces:
             raise ValueError("SkewFitReplayBuffer needs a Dict goal observation space with an 'achieved_goal' key")
+        self.frame_keys = select_frame_keys(observation_space, frame_keys)
+        parent_space = observation_space
+        if self.frame_keys:
+            # The parent allocates a 1-element placeholder per frame key instead of full frames.
+            placeholder = spaces.Box(0, 1, shape=(1,), dtype=np.uint8)
+            parent_space = spaces.Dict(
+                {k: placeholder if k in self.frame_keys else s for k, s in observation_space.spaces.items()}
+            )
         super().__init__(
             buffer_size,
-            observation_space,
+            parent_space,
             action_space,
             env,
             device=device,
@@ -156,7 +242,38 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.prior_goals: np.ndarray | None = None
         self.n_refreshes = 0
         self.n_complete_episodes = 0
+        self.n_episodes_lost = 0
         self.refresh_stats: dict[str, float] = {}
+        self.frames: FrameStore | None = None
+        if self.frame_keys:
+            for key in self.frame_keys:
+                del self.observations[key], self.next_observations[key]
+            self.observation_space = observation_space
+            self.obs_shape = get_obs_shape(observation_space)  # type: ignore[assignment]
+            ring_keys = [k for k in self.frame_keys if k != "desired_goal"]
+            if achieved_goal_is_observation and "observation" in ring_keys and "achieved_goal" in ring_keys:
+                ring_keys.remove("achieved_goal")
+            if episode_frames_capacity is None:
+                episode_frames_capacity = default_episode_frames_capacity(
+                    self.buffer_size, self.n_envs, _env_episode_length(env)
+                )
+            first = observation_space.spaces[self.frame_keys[0]]
+            self.frames = FrameStore(
+                self.buffer_size,
+                self.n_envs,
+                first.shape,
+                self.frame_keys,
+                ring_keys,
+                int(episode_frames_capacity),
+                dtype=first.dtype,
+            )
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # Buffers pickled before the frame store existed hold every key in the parent's arrays.
+        state.setdefault("frame_keys", [])
+        state.setdefault("frames", None)
+        state.setdefault("n_episodes_lost", 0)
+        super().__setstate__(state)
 
     # ------------------------------------------------------------------ storage
     def add(  # type: ignore[override]
@@ -171,11 +288,64 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         # super().add() writes at self.pos and then advances it: invalidate the slot first.
         self.log_density[self.pos] = np.nan
         self._in_table[self.pos] = False
+        if self.frames is not None:
+            for env_idx, start in self.frames.add(self.pos, obs, next_obs):
+                self._drop_episode(env_idx, start)
+        # The parent only writes the keys it has arrays for (frame keys were removed).
         super().add(obs, next_obs, action, reward, done, infos)
 
+    def _drop_episode(self, env_idx: int, start: int) -> None:
+        """Make a stored episode unsampleable, as HerReplayBuffer does for overwritten ones."""
+        length = int(self.ep_length[start, env_idx])
+        if length > 0:
+            self.ep_length[(start + np.arange(length)) % self.buffer_size, env_idx] = 0
+            self._count_lost_episode()
+
+    def _count_lost_episode(self) -> None:
+        self.n_episodes_lost += 1
+        if self.n_episodes_lost == 1:
+            warnings.warn(
+                "SkewFitReplayBuffer dropped an episode whose frames were overwritten: the frame store's episode "
+                "ring wrapped onto it (episodes end earlier than the time limit or change frames often: raise "
+                "episode_frames_capacity) or the episode is longer than the buffer",
+                stacklevel=3,
+            )
+
     def _compute_episode_length(self, env_idx: int) -> None:
+        lost = self.frames is not None and self.frames.episode_lost(env_idx)
+        start = int(self._current_ep_start[env_idx])
         super()._compute_episode_length(env_idx)
-        self.n_complete_episodes += 1
+        if self.frames is not None:
+            self.frames.end_episode(env_idx, self.pos)
+        if lost:
+            self._drop_episode(env_idx, start)
+        else:
+            self.n_complete_episodes += 1
+
+    def stored_observations(
+        self, batch_indices: np.ndarray, env_indices: np.ndarray, next_obs: bool = False
+    ) -> dict[str, np.ndarray]:
+        """The stored observation dict of slots (batch_indices, env_indices), frame keys included.
+
+        :param batch_indices: ring positions
+        :param env_indices: env indices
+        :param next_obs: the observation after the transition instead of the one before it
+        :return: one array per key of the observation space
+        """
+        return {key: self._stored(key, batch_indices, env_indices, next_obs) for key in self.observation_space.spaces}
+
+    def _stored(self, key: str, batch_indices: np.ndarray, env_indices: np.ndarray, next_obs: bool) -> np.ndarray:
+        # Index arrays in, a new array out (never a view of the storage).
+        if self.frames is not None and key in self.frame_keys:
+            return self.frames.get(key, batch_indices, env_indices, next_obs=next_obs)
+        return (self.next_observations if next_obs else self.observations)[key][batch_indices, env_indices]
+
+    @property
+    def frames_per_transition(self) -> float:
+        """Image frames allocated per transition slot (HerReplayBuffer: 2 per image key)."""
+        if self.frames is None:
+            return 2.0 * sum(_is_frame_space(s) for s in self.observation_space.spaces.values())
+        return self.frames.frames_per_transition
 
     @property
     def has_complete_episode(self) -> bool:
@@ -189,7 +359,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
 
     def density_inputs(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
         """What the density model is fit to and evaluated on, per slot: the state reached (s')."""
-        return self.next_observations["achieved_goal"][batch_indices, env_indices]
+        return self._stored("achieved_goal", batch_indices, env_indices, next_obs=True)
 
     # ------------------------------------------------------------------ p_skewed
     def refresh(self, density_model: DensityModel | None = None, skew: bool = True) -> dict[str, float]:
@@ -299,7 +469,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
     def sample_skewed_goals(self, n: int) -> np.ndarray:
         """``n`` achieved goals drawn from p_skewed over the whole buffer (Alg. 2 l. 6 and 15)."""
         b_idx, e_idx = self.sample_skewed_slots(n)
-        return self.next_observations["achieved_goal"][b_idx, e_idx].copy()
+        return self._stored("achieved_goal", b_idx, e_idx, next_obs=True)  # a new array (fancy indexing)
 
     def sample_prior_goals(self, n: int) -> np.ndarray:
         """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh).
@@ -332,6 +502,24 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         raise ValueError(f"exploration goal source must be 'skewed' or 'prior', got {source!r}")
 
     # ------------------------------------------------------------------ RL batches
+    def _sample_goals(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """HerReplayBuffer's goal strategies (same random draws), reading the stored achieved goals."""
+        if self.frames is None or "achieved_goal" not in self.frame_keys:
+            return super()._sample_goals(batch_indices, env_indices)
+        batch_ep_start = self.ep_start[batch_indices, env_indices]
+        batch_ep_length = self.ep_length[batch_indices, env_indices]
+        if self.goal_selection_strategy == GoalSelectionStrategy.FINAL:
+            transition_indices_in_episode = batch_ep_length - 1
+        elif self.goal_selection_strategy == GoalSelectionStrategy.FUTURE:
+            current_indices_in_episode = (batch_indices - batch_ep_start) % self.buffer_size
+            transition_indices_in_episode = np.random.randint(current_indices_in_episode, batch_ep_length)
+        elif self.goal_selection_strategy == GoalSelectionStrategy.EPISODE:
+            transition_indices_in_episode = np.random.randint(0, batch_ep_length)
+        else:
+            raise ValueError(f"Strategy {self.goal_selection_strategy} for sampling goals not supported!")
+        transition_indices = (transition_indices_in_episode + batch_ep_start) % self.buffer_size
+        return self._stored("achieved_goal", transition_indices, env_indices, next_obs=True)
+
     def _source_counts(self, batch_size: int) -> dict[str, int]:
         counts = {s: int(self.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")}
         counts["rollout"] = batch_size - sum(counts.values())
@@ -356,9 +544,13 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         b_idx, e_idx = b_idx[order], e_idx[order]
         n_real = counts["rollout"]
 
-        obs = {key: o[b_idx, e_idx] for key, o in self.observations.items()}
-        next_obs = {key: o[b_idx, e_idx] for key, o in self.next_observations.items()}
-        goals = obs["desired_goal"].copy()
+        keys = list(self.observation_space.spaces)
+        obs = {key: self._stored(key, b_idx, e_idx, next_obs=False) for key in keys}
+        # The next desired goal is replaced below: not read.
+        next_obs: dict[str, Any] = {
+            key: None if key == "desired_goal" else self._stored(key, b_idx, e_idx, next_obs=True) for key in keys
+        }
+        goals = obs["desired_goal"]  # a new array: relabelled in place
         if n_fut:
             # HerReplayBuffer is called with the first n_future sampled transitions (in draw order).
             goals[n_real : n_real + n_fut] = self._sample_goals(b_idx[n_real : n_real + n_fut], e_idx[n_real : n_real + n_fut])
