@@ -1,5 +1,5 @@
 """``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
-and ``oracle`` (the Four Rooms entropy experiment of App. C.2).
+``oracle`` (the Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
 runs rl_zoo3's training with ``zoo_configs/<algo>.yml``. A config file holds one entry per env id
@@ -196,7 +196,13 @@ def cmd_oracle(argv: list[str]) -> None:
     oracle_main(argv)
 
 
-COMMANDS = {"train": cmd_train, "enjoy": cmd_enjoy, "oracle": cmd_oracle}
+def cmd_plot(argv: list[str]) -> None:
+    from sb3_skewfit.plotting import main as plot_main
+
+    plot_main(argv)
+
+
+COMMANDS = {"train": cmd_train, "enjoy": cmd_enjoy, "oracle": cmd_oracle, "plot": cmd_plot}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -76,3 +76,23 @@ def test_td3_and_mle_variant(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     config = (tmp_path / "logs" / "td3" / "SkewFit-FourRooms-v0_1" / "SkewFit-FourRooms-v0" / "config.yml").read_text()
     assert "alpha=0.0" in config
+
+
+def test_plot_learning_curves(tmp_path):
+    import numpy as np
+
+    for method, offset in (("skewfit", 0.0), ("rig", -1.0)):
+        for seed in range(2):
+            run_dir = tmp_path / method / f"run_{seed}"
+            run_dir.mkdir(parents=True)
+            np.savez(run_dir / "evaluations.npz", timesteps=np.array([100, 200, 300]),
+                     results=np.array([[1.0, 2.0], [2.0, 3.0], [3.0, 4.0]]) + offset + seed,
+                     ep_lengths=np.ones((3, 2)))
+    out = tmp_path / "curves.png"
+    result = run(["plot", str(tmp_path / "skewfit"), str(tmp_path / "rig"), "-o", str(out)], tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert out.stat().st_size > 1000
+    # mean over 2 seeds of the final evaluation: ((3 + 4) / 2 + (4 + 5) / 2) / 2 = 4.0
+    assert "skewfit: 2 runs, final results 4.0000 at 300 steps" in result.stdout
+    result = run(["plot", str(tmp_path / "nothing")], tmp_path)
+    assert result.returncode == 2 and "does not exist" in result.stderr
