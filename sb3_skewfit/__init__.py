@@ -22,6 +22,8 @@ _EXPORTS = {
     "SkewFitReplayBuffer": "sb3_skewfit.buffer",
     "VAETrainingCallback": "sb3_skewfit.callbacks",
     "ExplorationGoalVecEnv": "sb3_skewfit.exploration",
+    "LatentGoalVecEnv": "sb3_skewfit.latent",
+    "GoalEvalCallback": "sb3_skewfit.evaluation",
     "MlpVAE": "sb3_skewfit.vae",
     "ConvVAE": "sb3_skewfit.vae",
     "load_vae": "sb3_skewfit.vae",

@@ -24,6 +24,19 @@ HerReplayBuffer's ``observations`` / ``next_observations`` arrays: about one fra
 instead of six for image observation, achieved goal and desired goal, reconstructed exactly. Those
 keys are then absent from ``observations`` / ``next_observations``; read stored transitions with
 :meth:`SkewFitReplayBuffer.stored_observations`.
+
+Latent mode (``latent=True``, RIG / RIG + Skew-Fit from pixels, App. C.4 Alg. 2) goes with a
+:class:`~sb3_skewfit.latent.LatentGoalVecEnv`: the observation keys hold the VAE latents the policy
+sees, the frames arrive through ``info["frames"]`` and are kept in the frame store, and
+
+- rewards of every sampled transition, real and relabelled, are -||z' - z_g|| from the current
+  latents (Alg. 2 l. 16), without ``compute_reward``;
+- :meth:`refresh` re-encodes every stored frame (observations, next observations, goals) into the
+  latent arrays, then estimates log q on the stored next frames, then rebuilds the SIR table;
+- ``prior`` goals are z ~ N(0, I) (Alg. 2 l. 14), ``skewed`` goals the latents of p_skewed slots.
+
+``hazan_lambda`` adds lambda * (-log q(s')) to every reward: the entropy-gradient reward of Hazan
+et al. (2019, Sec. 5.2) with the App. C.1 density estimate, the RIG + Hazan et al. baseline of C.3.
 """
 
 from __future__ import annotations
@@ -44,6 +57,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
+from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
 from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, weight_entropy
 
 GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
@@ -127,6 +141,31 @@ def _env_episode_length(env: VecEnv | None) -> int | None:
     return None
 
 
+def _check_latent_space(observation_space: spaces.Space, env: VecEnv | None, frame_shape: Sequence[int] | None) -> tuple:
+    """Validate the latent observation space of latent mode; return the frame shape."""
+    ok = isinstance(observation_space, spaces.Dict) and set(GOAL_ENV_KEYS) <= set(observation_space.spaces)
+    if ok:
+        shapes = {observation_space.spaces[k].shape for k in GOAL_ENV_KEYS}
+        ok = len(shapes) == 1 and all(
+            len(observation_space.spaces[k].shape) == 1 and observation_space.spaces[k].dtype == np.float32
+            for k in GOAL_ENV_KEYS
+        )
+    if not ok:
+        raise ValueError(
+            "SkewFitReplayBuffer(latent=True) needs the latent observation space of a LatentGoalVecEnv "
+            f"(observation, achieved_goal, desired_goal: float32 vectors of one size), got {observation_space}"
+        )
+    if frame_shape is None:
+        wrapper = find_latent_env(env)
+        if wrapper is None:
+            raise ValueError(
+                "SkewFitReplayBuffer(latent=True) needs the env wrapped in sb3_skewfit.latent.LatentGoalVecEnv "
+                "(or pass frame_shape=(48, 48, 3))"
+            )
+        frame_shape = wrapper.frame_space.shape
+    return tuple(int(s) for s in frame_shape)
+
+
 class SkewFitReplayBuffer(HerReplayBuffer):
     """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
 
@@ -159,6 +198,13 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         same state (ImageGoalWrapper, BitFlippingEnv): it is then found among the observation
         frames. Frames that differ are still stored exactly (as episode entries, which fill the
         episode ring quickly); False gives achieved_goal a ring of its own (2 frames per transition)
+    :param latent: latent mode for a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` (see the module
+        text): latents in the observation keys, frames from ``info["frames"]`` in the frame store,
+        rewards -||z' - z_g|| (Alg. 2 l. 16), :meth:`refresh` re-encodes all frames
+    :param frame_shape: shape of the frames in latent mode; None takes the LatentGoalVecEnv's
+    :param hazan_lambda: weight lambda of the Hazan et al. reward -log q(s') added to every reward
+        (C.3); 0 disables it. Slots stored since the last refresh have no estimate yet and get the
+        mean log density of that refresh
     """
 
     def __init__(
@@ -188,8 +234,18 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
         achieved_goal_is_observation: bool = True,
+        latent: bool = False,
+        frame_shape: Sequence[int] | None = None,
+        hazan_lambda: float = 0.0,
     ):
         self.alpha = check_alpha(alpha)
+        self.latent = bool(latent)
+        try:
+            self.hazan_lambda = float(hazan_lambda)
+        except (TypeError, ValueError):
+            raise ValueError(f"hazan_lambda must be a number >= 0, got {hazan_lambda!r}") from None
+        if not self.hazan_lambda >= 0 or not math.isfinite(self.hazan_lambda):
+            raise ValueError(f"hazan_lambda must be a finite number >= 0 (C.3 tunes 100 ... 0.0001), got {hazan_lambda!r}")
         self.goal_fractions = check_fractions(
             rollout_goal_fraction=rollout_goal_fraction,
             future_goal_fraction=future_goal_fraction,
@@ -204,6 +260,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             raise ValueError(f"refresh_chunk_size must be >= 1, got {refresh_chunk_size!r}")
         if not isinstance(observation_space, spaces.Dict) or "achieved_goal" not in observation_space.spaces:
             raise ValueError("SkewFitReplayBuffer needs a Dict goal observation space with an 'achieved_goal' key")
+        if self.latent:
+            frame_shape = _check_latent_space(observation_space, env, frame_shape)
+            frame_keys = None  # the observation keys hold latents; frames come from the infos
         self.frame_keys = select_frame_keys(observation_space, frame_keys)
         parent_space = observation_space
         if self.frame_keys:
@@ -226,6 +285,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             copy_info_dict=copy_info_dict,
         )
         self.n_importance_samples = int(n_importance_samples)
+        self.latent_dim = int(observation_space.spaces["observation"].shape[0]) if self.latent else None
         self.density_estimator = density_estimator
         self.refresh_chunk_size = int(refresh_chunk_size)
         self.prior_pool_size = int(prior_pool_size)
@@ -267,12 +327,33 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 int(episode_frames_capacity),
                 dtype=first.dtype,
             )
+        if self.latent:
+            assert frame_shape is not None
+            if episode_frames_capacity is None:
+                episode_frames_capacity = default_episode_frames_capacity(
+                    self.buffer_size, self.n_envs, _env_episode_length(env)
+                )
+            # Frames of s_t / s_{t+1} (the achieved goal is the same image) and of the episode goal.
+            self.frames = FrameStore(
+                self.buffer_size,
+                self.n_envs,
+                frame_shape,
+                ("observation", "desired_goal"),
+                ("observation",),
+                int(episode_frames_capacity),
+                dtype=np.uint8,
+            )
+        self._log_density_fill = 0.0  # -log q of slots not estimated yet (Hazan reward)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # Buffers pickled before the frame store existed hold every key in the parent's arrays.
         state.setdefault("frame_keys", [])
         state.setdefault("frames", None)
         state.setdefault("n_episodes_lost", 0)
+        state.setdefault("latent", False)
+        state.setdefault("latent_dim", None)
+        state.setdefault("hazan_lambda", 0.0)
+        state.setdefault("_log_density_fill", 0.0)
         super().__setstate__(state)
 
     # ------------------------------------------------------------------ storage
@@ -289,10 +370,24 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.log_density[self.pos] = np.nan
         self._in_table[self.pos] = False
         if self.frames is not None:
-            for env_idx, start in self.frames.add(self.pos, obs, next_obs):
+            frames_obs, frames_next = self._latent_frames(infos) if self.latent else (obs, next_obs)
+            for env_idx, start in self.frames.add(self.pos, frames_obs, frames_next):
                 self._drop_episode(env_idx, start)
         # The parent only writes the keys it has arrays for (frame keys were removed).
         super().add(obs, next_obs, action, reward, done, infos)
+
+    def _latent_frames(self, infos: list[dict[str, Any]]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        frames = [info.get(FRAMES_INFO_KEY) for info in infos]
+        if len(frames) != self.n_envs or any(f is None for f in frames):
+            raise ValueError(
+                "SkewFitReplayBuffer(latent=True) stores the frames of info['frames']: "
+                "wrap the env in sb3_skewfit.latent.LatentGoalVecEnv"
+            )
+        goal = np.stack([f["goal"] for f in frames])
+        return (
+            {"observation": np.stack([f["obs"] for f in frames]), "desired_goal": goal},
+            {"observation": np.stack([f["next"] for f in frames]), "desired_goal": goal},
+        )
 
     def _drop_episode(self, env_idx: int, start: int) -> None:
         """Make a stored episode unsampleable, as HerReplayBuffer does for overwritten ones."""
@@ -358,8 +453,70 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         return np.flatnonzero(self.ep_length > 0)
 
     def density_inputs(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
-        """What the density model is fit to and evaluated on, per slot: the state reached (s')."""
+        """What the density model is fit to and evaluated on, per slot: the state reached (s'),
+        its frame in latent mode."""
+        if self.latent:
+            assert self.frames is not None
+            return self.frames.get("observation", batch_indices, env_indices, next_obs=True)
         return self._stored("achieved_goal", batch_indices, env_indices, next_obs=True)
+
+    @property
+    def density_space(self) -> spaces.Box:
+        """The space of :meth:`density_inputs`: the achieved goal, or the frames in latent mode."""
+        if self.latent:
+            assert self.frames is not None
+            return spaces.Box(0, 255, shape=self.frames.frame_shape, dtype=np.uint8)
+        return self.observation_space.spaces["achieved_goal"]  # type: ignore[return-value]
+
+    def live_slots(self) -> tuple[np.ndarray, np.ndarray]:
+        """(pos, env) of every stored transition that is or will become sampleable: complete
+        episodes and the episodes in progress (whose latents must follow the encoder too)."""
+        live = self.ep_length > 0
+        for env_idx in range(self.n_envs):
+            start = int(self._current_ep_start[env_idx])
+            n = (self.pos - start) % self.buffer_size
+            if n and not (self.frames is not None and self.frames.episode_lost(env_idx)):
+                live[(start + np.arange(n)) % self.buffer_size, env_idx] = True
+        return np.nonzero(live)
+
+    @th.no_grad()
+    def reencode(self, vae: Any) -> int:
+        """Latent mode: encode every stored frame with ``vae`` (encoder mean) into the latent arrays
+        (App. C.4: the latents of all stored states follow the encoder).
+
+        Each distinct stored frame is encoded once (the frame store's references), in chunks of
+        ``refresh_chunk_size``.
+
+        :param vae: the VAE of the LatentGoalVecEnv
+        :return: number of frames encoded
+        """
+        assert self.latent and self.frames is not None
+        b_idx, e_idx = self.live_slots()
+        if b_idx.size == 0:
+            return 0
+        f = self.frames
+        refs = np.concatenate(
+            [
+                f.obs_refs["observation"][b_idx, e_idx],
+                f.next_refs["observation"][b_idx, e_idx],
+                f.obs_refs["desired_goal"][b_idx, e_idx],
+            ]
+        )
+        unique, inverse = np.unique(refs, return_inverse=True)
+        z_unique = np.empty((unique.size, self.latent_dim), dtype=np.float32)
+        step = self.refresh_chunk_size
+        for start in range(0, unique.size, step):
+            z_unique[start : start + step] = vae.encode_mean(f.gather(unique[start : start + step])).cpu().numpy()
+        z = z_unique[inverse.reshape(-1)]
+        n = b_idx.size
+        z_obs, z_next, z_goal = z[:n], z[n : 2 * n], z[2 * n :]
+        self.observations["observation"][b_idx, e_idx] = z_obs
+        self.observations["achieved_goal"][b_idx, e_idx] = z_obs
+        self.next_observations["observation"][b_idx, e_idx] = z_next
+        self.next_observations["achieved_goal"][b_idx, e_idx] = z_next
+        self.observations["desired_goal"][b_idx, e_idx] = z_goal
+        self.next_observations["desired_goal"][b_idx, e_idx] = z_goal
+        return int(unique.size)
 
     # ------------------------------------------------------------------ p_skewed
     def refresh(self, density_model: DensityModel | None = None, skew: bool = True) -> dict[str, float]:
@@ -384,10 +541,19 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             self.skew_active = False
         else:
             self._check_density_model(density_model)
-            log_q = self._estimate_log_density(density_model, b_idx, e_idx)
-            self.log_density[b_idx, e_idx] = log_q
+            if self.latent:
+                stats["n_frames_encoded"] = float(self.reencode(density_model))
             self.skew_active = bool(skew) and self.alpha != 0.0
+            if self.latent and not (self.skew_active or self.hazan_lambda):
+                # Nothing reads log q (RIG, or the MLE phase): skip N decoder passes per frame.
+                self.log_density[b_idx, e_idx] = np.nan
+                log_q = None
+            else:
+                log_q = self._estimate_log_density(density_model, b_idx, e_idx)
+                self.log_density[b_idx, e_idx] = log_q
+                self._log_density_fill = float(np.mean(log_q))
             if self.skew_active:
+                assert log_q is not None
                 w = skew_weights(log_q, self.alpha)
                 self._sir = SIRSampler(valid, w)
                 stats["ess"] = effective_sample_size(w)
@@ -398,22 +564,30 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 stats["ess"] = float(valid.size)
                 stats["ess_fraction"] = 1.0
                 stats["weight_entropy"] = 1.0
-            stats["log_density_mean"] = float(np.mean(log_q))
-            stats["log_density_min"] = float(np.min(log_q))
-            stats["log_density_max"] = float(np.max(log_q))
-            self.prior_goals = self._sample_prior_pool(density_model)
+            if log_q is not None:
+                stats["log_density_mean"] = float(np.mean(log_q))
+                stats["log_density_min"] = float(np.min(log_q))
+                stats["log_density_max"] = float(np.max(log_q))
+            if not self.latent:
+                self.prior_goals = self._sample_prior_pool(density_model)
         self._in_table[b_idx, e_idx] = True
         self.n_refreshes += 1
         self.refresh_stats = stats
         return stats
 
     def _check_density_model(self, model: DensityModel) -> None:
-        goal_shape = self.obs_shape["achieved_goal"]
+        goal_shape = self.density_space.shape
         expected = getattr(model, "input_shape", None)
+        what = "stored frames" if self.latent else "achieved_goal"
         if expected is not None and tuple(expected) != tuple(goal_shape):
             raise ValueError(
-                f"density model input shape {tuple(expected)} does not match the buffer's achieved_goal shape "
+                f"density model input shape {tuple(expected)} does not match the buffer's {what} shape "
                 f"{tuple(goal_shape)}: build the VAE for the goal space of this env"
+            )
+        if self.latent and getattr(model, "latent_dim", self.latent_dim) != self.latent_dim:
+            raise ValueError(
+                f"the VAE has latent_dim {model.latent_dim} but the buffer stores latents of size {self.latent_dim}: "
+                "refresh with the LatentGoalVecEnv's VAE"
             )
 
     @th.no_grad()
@@ -471,11 +645,24 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         b_idx, e_idx = self.sample_skewed_slots(n)
         return self._stored("achieved_goal", b_idx, e_idx, next_obs=True)  # a new array (fancy indexing)
 
+    def sample_goal_states(self, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Latent mode: ``n`` states drawn from p_skewed (Alg. 2 l. 6) as (latents, frames) of the
+        stored next states; None while the buffer has no complete episode."""
+        if not self.latent:
+            raise RuntimeError("sample_goal_states needs SkewFitReplayBuffer(latent=True)")
+        if not self.has_complete_episode:
+            return None
+        b_idx, e_idx = self.sample_skewed_slots(n)
+        return self._stored("achieved_goal", b_idx, e_idx, next_obs=True), self.density_inputs(b_idx, e_idx)
+
     def sample_prior_goals(self, n: int) -> np.ndarray:
-        """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh).
+        """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh);
+        in latent mode z ~ N(0, I) directly (Alg. 2 l. 14).
 
         Before any density model exists they fall back to p_skewed (uniform) buffer goals.
         """
+        if self.latent:
+            return self.rng.standard_normal((n, self.latent_dim)).astype(np.float32)
         if self.prior_goals is None:
             return self.sample_skewed_goals(n)
         return self.prior_goals[self.rng.integers(0, len(self.prior_goals), size=n)].copy()
@@ -493,7 +680,8 @@ class SkewFitReplayBuffer(HerReplayBuffer):
 
     def sample_exploration_goals(self, n: int, source: str = "skewed") -> np.ndarray | None:
         """Goals to explore towards (Alg. 2 l. 5-6); None while the buffer has no complete episode."""
-        if not (source == "prior" and self.prior_goals is not None) and not self.has_complete_episode:
+        prior_ready = self.latent or self.prior_goals is not None
+        if not (source == "prior" and prior_ready) and not self.has_complete_episode:
             return None
         if source == "skewed":
             return self.sample_skewed_goals(n)
@@ -519,6 +707,12 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             raise ValueError(f"Strategy {self.goal_selection_strategy} for sampling goals not supported!")
         transition_indices = (transition_indices_in_episode + batch_ep_start) % self.buffer_size
         return self._stored("achieved_goal", transition_indices, env_indices, next_obs=True)
+
+    def hazan_reward(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """r_Hazan(s') = -log q(s') of the slots' next states (Hazan et al. 2019 Sec. 5.2, with the
+        App. C.1 estimate of the last refresh; slots stored since then get that refresh's mean)."""
+        log_q = self.log_density[batch_indices, env_indices]
+        return -np.where(np.isnan(log_q), self._log_density_fill, log_q).astype(np.float32)
 
     def _source_counts(self, batch_size: int) -> dict[str, int]:
         counts = {s: int(self.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")}
@@ -561,14 +755,20 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         obs["desired_goal"] = goals
         next_obs["desired_goal"] = goals
 
-        if self.copy_info_dict:
-            infos = copy.deepcopy(self.infos[b_idx, e_idx])
+        if self.latent:
+            # Alg. 2 l. 16: r = -||z' - z_g|| from the current latents, for every sample.
+            rewards = latent_distance_reward(next_obs["achieved_goal"], goals).reshape(-1, 1)
         else:
-            infos = [{} for _ in range(batch_size)]
-        assert self.env is not None, "SkewFitReplayBuffer needs a VecEnv (set_env) to compute rewards"
-        # r = reward(s_{t+1}, g): one vectorised call for every sample, real and relabelled.
-        rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], goals, infos, indices=[0])[0]
-        rewards = np.asarray(rewards, dtype=np.float32).reshape(-1, 1)
+            if self.copy_info_dict:
+                infos = copy.deepcopy(self.infos[b_idx, e_idx])
+            else:
+                infos = [{} for _ in range(batch_size)]
+            assert self.env is not None, "SkewFitReplayBuffer needs a VecEnv (set_env) to compute rewards"
+            # r = reward(s_{t+1}, g): one vectorised call for every sample, real and relabelled.
+            rewards = self.env.env_method("compute_reward", next_obs["achieved_goal"], goals, infos, indices=[0])[0]
+            rewards = np.asarray(rewards, dtype=np.float32).reshape(-1, 1)
+        if self.hazan_lambda:
+            rewards = rewards + self.hazan_lambda * self.hazan_reward(b_idx, e_idx).reshape(-1, 1)
 
         obs_ = self._normalize_obs(obs, env)
         next_obs_ = self._normalize_obs(next_obs, env)

@@ -7,6 +7,10 @@ calls :meth:`SkewFitReplayBuffer.refresh`, which recomputes every stored state's
 rebuilds the SIR table, so exploration goals and relabelled goals follow the new model.
 
 It runs in ``_on_rollout_end``: after the rollout and before the gradient steps of the policy.
+
+From pixels (App. C.4, Alg. 2) the VAE is the one the :class:`~sb3_skewfit.latent.LatentGoalVecEnv`
+of the training env owns: the callback trains it on frames from the buffer's frame store; the
+refresh re-encodes every stored frame, and the wrapper re-encodes its current frames and goals.
 """
 
 from __future__ import annotations
@@ -20,10 +24,12 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Image
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from sb3_skewfit.buffer import SkewFitReplayBuffer
 from sb3_skewfit.exploration import ExplorationGoalVecEnv, check_goal_source
+from sb3_skewfit.latent import LatentGoalVecEnv, find_latent_env
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
 
 # A schedule is a list of phases; a phase lasts while (steps since start_step) < until (None: for
@@ -99,11 +105,20 @@ def resolve_schedule(schedule: str | list[dict[str, Any]]) -> list[dict[str, Any
     return phases
 
 
-def build_density_model(goal_space: spaces.Space, model_class: str = "mlp", **kwargs: Any) -> VAE:
-    """The VAE for a goal space: an :class:`MlpVAE` over state vectors (inputs scaled by the
-    space's bounds when they are finite) or a :class:`ConvVAE` over 48x48x3 images."""
+def build_density_model(goal_space: spaces.Space, model_class: str | None = None, **kwargs: Any) -> VAE:
+    """The VAE for the density model's data space (a buffer's ``density_space``).
+
+    :param goal_space: a Box of state vectors or of uint8 frames (height, width, channels), as the
+        frame store keeps them
+    :param model_class: ``"mlp"`` (:class:`MlpVAE`, inputs scaled by the space's bounds when they
+        are finite), ``"conv"`` (:class:`ConvVAE`, 48x48x3 frames) or None (conv for uint8 frames)
+    :param kwargs: VAE keyword arguments
+    """
     if not isinstance(goal_space, spaces.Box):
         raise ValueError(f"the density model needs a Box goal space, got {goal_space}")
+    is_frame = goal_space.dtype == np.uint8 and len(goal_space.shape) == 3
+    if model_class is None:
+        model_class = "conv" if is_frame else "mlp"
     if model_class == "mlp":
         kw = dict(kwargs)
         low, high = goal_space.low.reshape(-1), goal_space.high.reshape(-1)
@@ -111,8 +126,24 @@ def build_density_model(goal_space: spaces.Space, model_class: str = "mlp", **kw
             kw["input_low"], kw["input_high"] = low.tolist(), high.tolist()
         return MlpVAE(int(np.prod(goal_space.shape)), **kw)
     if model_class == "conv":
-        return ConvVAE(image_shape=tuple(goal_space.shape), **kwargs)
+        shape = tuple(int(s) for s in goal_space.shape)
+        if not is_frame or shape[-1] not in (1, 3):
+            raise ValueError(
+                f"model_class 'conv' needs uint8 frames (height, width, channels), got {goal_space}: "
+                "wrap the image env in sb3_skewfit.latent.LatentGoalVecEnv (no VecTransposeImage)"
+            )
+        return ConvVAE(image_shape=shape, **kwargs)
     raise ValueError(f"model_class must be 'mlp' or 'conv', got {model_class!r}")
+
+
+def image_grid(rows: list[np.ndarray]) -> np.ndarray:
+    """One HWC uint8 image from rows of equally many (H, W, C) images, 1 px apart."""
+    padded = [np.pad(np.asarray(r), ((0, 0), (1, 1), (1, 1), (0, 0)), constant_values=255) for r in rows]
+    return np.concatenate([np.concatenate(list(r), axis=1) for r in padded], axis=0)
+
+
+def _vae_summary(vae: VAE) -> str:
+    return ", ".join(f"{k} {vae.config()[k]}" for k in ("latent_dim", "beta") if k in vae.config())
 
 
 def find_vec_wrapper(env: VecEnv, cls: type) -> Any:
@@ -131,12 +162,17 @@ class VAETrainingCallback(BaseCallback):
     :param schedule: a preset name (``"four_rooms"``, ``"c5_1"``, ``"c5_2"``, ``"c5_3"``) or a list
         of phases ``{"until": steps or None, "every": steps, "batches": n, "skew": bool}``
     :param batch_size: VAE batch size; None takes the preset's (256 for Four Rooms, 64 for C.5)
-    :param model_class: ``"mlp"`` (state goals) or ``"conv"`` (image goals)
-    :param vae_kwargs: keyword arguments of the VAE (latent_dim, beta, hidden_sizes, ...)
-    :param vae: a VAE instance to train instead of building one
+    :param model_class: ``"mlp"`` (state goals), ``"conv"`` (image goals) or None (conv for
+        frames, mlp for vectors). With a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` the VAE is
+        the wrapper's (its latent_dim / beta are set there) and must be conv
+    :param vae_kwargs: keyword arguments of the VAE (latent_dim, beta, hidden_sizes, ...); not
+        with a LatentGoalVecEnv
+    :param vae: a VAE instance to train instead of building one (given to the LatentGoalVecEnv)
     :param learning_rate: Adam learning rate of the VAE (1e-3 as in the 2019 code)
     :param start_step: env steps before the first VAE training (App. C.3 delays training 10K steps);
         the schedule's step counts start here
+    :param log_images: images per TensorBoard grid after each VAE update (reconstructions, prior
+        samples, p_skewed goals; App. B.3, Fig. 12) for image density models; 0 disables
     :param exploration_goal_source: if set (``"skewed"``, ``"prior"`` or ``"env"``), overrides the
         source of the :class:`ExplorationGoalVecEnv` found in the training env
     :param entropy_samples: goal samples used for the logged grid entropies (0 disables)
@@ -152,7 +188,7 @@ class VAETrainingCallback(BaseCallback):
         self,
         schedule: str | list[dict[str, Any]] = "four_rooms",
         batch_size: int | None = None,
-        model_class: str = "mlp",
+        model_class: str | None = None,
         vae_kwargs: dict[str, Any] | None = None,
         vae: VAE | None = None,
         learning_rate: float = 1e-3,
@@ -164,6 +200,7 @@ class VAETrainingCallback(BaseCallback):
         name_prefix: str = "rl_model",
         load_path: str | None = None,
         device: str = "auto",
+        log_images: int = 8,
         verbose: int = 0,
     ):
         super().__init__(verbose)
@@ -191,6 +228,8 @@ class VAETrainingCallback(BaseCallback):
         self.last_train_step: int | None = None  # steps since start_step at the last training
         self.n_trainings = 0
         self.history: list[dict[str, float]] = []
+        self.log_images = int(log_images)
+        self.latent_env: LatentGoalVecEnv | None = None
 
     # ------------------------------------------------------------------ set-up
     @property
@@ -203,16 +242,60 @@ class VAETrainingCallback(BaseCallback):
                 "VAETrainingCallback needs replay_buffer_class=SkewFitReplayBuffer, "
                 f"got {type(self.model.replay_buffer).__name__}"
             )
-        goal_space = self.buffer.observation_space.spaces["achieved_goal"]
-        if self.load_path is not None:
+        self.latent_env = find_latent_env(self.training_env)
+        if self.latent_env is not None:
+            self._use_latent_env_vae(self.latent_env)
+        elif self.buffer.latent:
+            raise TypeError(
+                "SkewFitReplayBuffer(latent=True) needs the training env wrapped in sb3_skewfit.latent.LatentGoalVecEnv"
+            )
+        elif self.load_path is not None:
             self.load(self.load_path)
         elif self.vae is None:
-            self.vae = build_density_model(goal_space, self.model_class, **self.vae_kwargs)
+            self.vae = build_density_model(self.buffer.density_space, self.model_class, **self.vae_kwargs)
         assert self.vae is not None
-        check_input_shape(self.vae, goal_space.shape, what="achieved_goal")
+        what = "stored frames" if self.buffer.latent else "achieved_goal"
+        check_input_shape(self.vae, self.buffer.density_space.shape, what=what)
         self.vae.to(self.device)
         if self.optimizer is None:
             self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+
+    def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
+        """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
+        if not self.buffer.latent:
+            raise TypeError(
+                "a LatentGoalVecEnv needs replay_buffer_kwargs latent=True (the buffer must store its frames and latents)"
+            )
+        if self.model_class not in (None, "conv"):
+            raise ValueError(f"model_class must be 'conv' (or unset) with a LatentGoalVecEnv, got {self.model_class!r}")
+        if self.vae_kwargs:
+            raise ValueError(
+                f"vae_kwargs {sorted(self.vae_kwargs)} are not used with a LatentGoalVecEnv: set latent_dim / beta / "
+                "vae_kwargs on the LatentGoalVecEnv (vec_env_wrapper) instead"
+            )
+        replaced = self.vae is not None and self.vae is not env.vae
+        if replaced:
+            env.use_vae(self.vae)  # type: ignore[arg-type]
+        if self.load_path is not None:
+            replaced = True
+            self.load(self.load_path)
+            assert self.vae is not None
+            if self.vae.config() != env.vae.config():
+                raise ValueError(
+                    f"VAE checkpoint {self.load_path} has {_vae_summary(self.vae)} but the LatentGoalVecEnv has "
+                    f"{_vae_summary(env.vae)}: set the same latent_dim / beta in the config's vec_env_wrapper"
+                )
+            # Load into the wrapper's own VAE: evaluation envs that share it stay linked.
+            env.vae.load_state_dict(self.vae.state_dict())
+            state = self.optimizer.state_dict() if self.optimizer is not None else None
+            self.optimizer = th.optim.Adam(env.vae.parameters(), lr=self.learning_rate)
+            if state is not None:
+                self.optimizer.load_state_dict(state)
+        self.vae = env.vae
+        self.device = env.vae.device
+        if replaced and env.frames is not None:
+            # learn() reset the env before the callbacks started: encode that observation anew.
+            self._reencode_current_observation(env)
 
     def _on_training_start(self) -> None:
         wrapper = find_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
@@ -241,6 +324,18 @@ class VAETrainingCallback(BaseCallback):
         phase = self.phase_at(t)
         if self.last_train_step is None or t - self.last_train_step >= phase["every"]:
             self.train_and_refresh(phase, t)
+            if self.latent_env is not None:
+                self._reencode_current_observation(self.latent_env)
+
+    def _reencode_current_observation(self, env: LatentGoalVecEnv) -> None:
+        # The next transition starts from the model's last observation: encode it (and the
+        # episode goals) with the new VAE, as the refresh did for every stored frame.
+        obs = env.reencode()
+        vec_normalize = self.model.get_vec_normalize_env()
+        if vec_normalize is not None:
+            self.model._last_original_obs = obs
+            obs = vec_normalize.normalize_obs(obs)
+        self.model._last_obs = obs  # type: ignore[assignment]
 
     def _on_training_end(self) -> None:
         if self.save_path is not None:
@@ -266,7 +361,7 @@ class VAETrainingCallback(BaseCallback):
     def train_and_refresh(self, phase: dict[str, Any], t: int) -> dict[str, float]:
         """One scheduled VAE update (Alg. 2 l. 25-30) followed by a full refresh of the buffer."""
         skewed = phase["skew"] and self.n_trainings > 0
-        if skewed and not self.buffer.skew_active:
+        if skewed and self.buffer.alpha != 0.0 and not self.buffer.skew_active:
             # Entering the skew phase: build p_skewed from the current model before sampling it.
             self.buffer.refresh(self.vae, skew=True)
         start = time.perf_counter()
@@ -286,6 +381,7 @@ class VAETrainingCallback(BaseCallback):
         record.update(self._goal_entropies())
         for k, v in record.items():
             self.logger.record(k, v)
+        self._log_image_grids()
         record["num_timesteps"] = self.model.num_timesteps
         self.history.append(record)
         if self.verbose:
@@ -296,9 +392,30 @@ class VAETrainingCallback(BaseCallback):
             )
         return record
 
+    @th.no_grad()
+    def image_grids(self, n: int) -> dict[str, np.ndarray]:
+        """HWC uint8 grids of ``n`` images (App. B.3, Fig. 12): uniform buffer frames above their
+        reconstructions (decoded encoder means), samples of q_phi^G (decoded z ~ N(0, I)) and
+        p_skewed samples from the buffer (the exploration goals of Skew-Fit)."""
+        assert self.vae is not None
+        frames = self.buffer.sample_density_data(n, skewed=False)
+        recon = self.vae.denormalize(self.vae.decode(self.vae.encode_mean(frames))).cpu().numpy()
+        return {
+            "vae/reconstructions": image_grid([frames, recon]),
+            "vae/prior_samples": image_grid([self.vae.sample(n).cpu().numpy()]),
+            "goals/p_skewed_samples": image_grid([self.buffer.sample_density_data(n, skewed=True)]),
+        }
+
+    def _log_image_grids(self) -> None:
+        if self.log_images <= 0 or not isinstance(self.vae, ConvVAE):
+            return
+        for key, grid in self.image_grids(self.log_images).items():
+            # Images go to TensorBoard only (SB3's text formats cannot write them).
+            self.logger.record(key, Image(grid, "HWC"), exclude=("stdout", "log", "json", "csv"))
+
     def _goal_entropies(self) -> dict[str, float]:
         """Grid entropies of the goal distributions, where the env defines ``coverage_entropy``."""
-        if self.entropy_samples <= 0:
+        if self.entropy_samples <= 0 or self.buffer.latent:
             return {}
         try:
             if not self.training_env.has_attr("coverage_entropy"):

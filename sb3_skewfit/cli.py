@@ -6,6 +6,11 @@ runs rl_zoo3's training with ``zoo_configs/<algo>.yml``. A config file holds one
 (the Skew-Fit configuration) and variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
 RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, --seed, -f,
 --tensorboard-log, -params, --progress, -conf, --eval-freq, ...).
+
+Two additions to the zoo's behaviour: an entry may hold ``eval_env_kwargs`` (keyword arguments of
+the evaluation env on top of ``env_kwargs``, e.g. ``eval_goals: true`` for the presampled goal
+images; ``--eval-env-kwargs`` overrides them), and the zoo's evaluation callback is a
+:class:`~sb3_skewfit.evaluation.GoalEvalCallback` (true-state final metrics, the training VAE).
 """
 
 from __future__ import annotations
@@ -75,12 +80,14 @@ def _make_experiment_manager(variant: str | None):
     import rl_zoo3.exp_manager as exp_manager_module
     import yaml
     from rl_zoo3.exp_manager import ExperimentManager
+    from stable_baselines3.common.callbacks import EvalCallback
 
     import sb3_skewfit
     import sb3_skewfit.buffer
     import sb3_skewfit.callbacks
     from sb3_skewfit.buffer import SkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
+    from sb3_skewfit.evaluation import GoalEvalCallback
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
     exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
@@ -103,16 +110,32 @@ def _make_experiment_manager(variant: str | None):
                 if "default" not in entries:
                     raise CLIError(f"no hyperparameters for {env_id} in {self.config}: entries are {sorted(entries)}")
                 key = "default"
+            entry = dict(entries[key])
+            # Not an rl_zoo3 key: the evaluation env's kwargs on top of env_kwargs.
+            eval_env_kwargs = entry.pop("eval_env_kwargs", None) or {}
+            if not isinstance(eval_env_kwargs, dict):
+                raise CLIError(f"eval_env_kwargs of {key} in {self.config} must be a mapping, got {eval_env_kwargs!r}")
             # rl_zoo3 reads the file again and picks the env id's entry: hand it the chosen one.
-            selected = {env_id: entries[key]}
+            selected = {env_id: entry}
             exp_manager_module.yaml = types.SimpleNamespace(safe_load=lambda _f: selected)
             try:
-                return super().read_hyperparameters()
+                result = super().read_hyperparameters()
             finally:
                 exp_manager_module.yaml = yaml
+            if self._eval_env_kwargs_args is None:
+                env_kwargs = self.env_kwargs or entry.get("env_kwargs") or {}
+                if isinstance(env_kwargs, str):
+                    env_kwargs = eval(env_kwargs)
+                self.eval_env_kwargs = {**env_kwargs, **eval_env_kwargs}
+            return result
 
         def create_callbacks(self):
-            super().create_callbacks()
+            # The zoo's EvalCallback, with the true-state metrics and the training VAE.
+            exp_manager_module.EvalCallback = GoalEvalCallback
+            try:
+                super().create_callbacks()
+            finally:
+                exp_manager_module.EvalCallback = EvalCallback
             for cb in self.callbacks:
                 if isinstance(cb, VAETrainingCallback):
                     if cb.save_path is None:
@@ -184,6 +207,30 @@ def cmd_enjoy(argv: list[str]) -> None:
         return hyperparams, stats_path
 
     rl_zoo3.enjoy.get_saved_hyperparams = saved_hyperparams
+
+    from sb3_skewfit.latent import find_latent_env
+
+    model_paths: list[str] = []
+    original_model_path, original_create_env = rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env
+
+    def get_model_path(*a, **kw):
+        found = original_model_path(*a, **kw)
+        model_paths.append(found[1])
+        return found
+
+    def create_test_env(*a, **kw):
+        env = original_create_env(*a, **kw)
+        latent = find_latent_env(env)
+        if latent is not None:
+            # The policy acts on latents: encode with the VAE trained alongside it.
+            model_path = model_paths[-1] if model_paths else "the model"
+            checkpoint = vae_checkpoint_for(model_path) if model_paths else None
+            if checkpoint is None:
+                raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
+            latent.load_vae_weights(checkpoint)
+        return env
+
+    rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env = get_model_path, create_test_env
     sys.argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, *rest]
     if "--gym-packages" not in rest:
         sys.argv += ["--gym-packages", ENV_PACKAGE]

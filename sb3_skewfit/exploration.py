@@ -63,17 +63,21 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         rewards = self.venv.env_method("compute_reward", achieved, desired, infos, indices=[0])[0]
         return np.asarray(rewards, dtype=np.float32).reshape(-1)
 
-    def reset(self):
-        obs = self.venv.reset()
-        goals = self._draw(self.num_envs)
-        self.goals = None if goals is None else goals.astype(obs["desired_goal"].dtype).reshape(obs["desired_goal"].shape)
+    def _start_episodes(self, obs: dict[str, np.ndarray], env_indices: np.ndarray) -> None:
+        """Choose the goals of the episodes starting in ``env_indices`` (Alg. 2 l. 5-6) and write
+        the current goals into ``obs``; ``self.goals`` stays None while the env's own goals serve."""
+        if env_indices.size:
+            new_goals = self._draw(env_indices.size)
+            if new_goals is not None:
+                if self.goals is None:
+                    self.goals = obs["desired_goal"].copy()
+                self.goals[env_indices] = new_goals.astype(self.goals.dtype).reshape(self.goals[env_indices].shape)
+                self.n_exploration_goals += env_indices.size
         if self.goals is not None:
             obs["desired_goal"] = self.goals.copy()
-            self.n_exploration_goals += self.num_envs
-        return obs
 
-    def step_wait(self):
-        obs, rewards, dones, infos = self.venv.step_wait()
+    def _finish_step(self, obs: dict[str, np.ndarray], rewards: np.ndarray, dones: np.ndarray, infos: list[dict]):
+        """Score the step against the current goals, then start the goals of the next episodes."""
         if self.goals is not None:
             # The step that ended an episode is scored against that episode's goal.
             achieved = obs["achieved_goal"].copy()
@@ -83,16 +87,16 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
                     achieved[i] = terminal["achieved_goal"]
                     terminal["desired_goal"] = self.goals[i].copy()
             rewards = self._compute_reward(achieved, self.goals, [dict(info) for info in infos])
-            for i, info in enumerate(infos):
-                info["exploration_goal"] = True
-        done_idx = np.flatnonzero(dones)
-        if done_idx.size:
-            new_goals = self._draw(done_idx.size)
-            if new_goals is not None:
-                if self.goals is None:
-                    self.goals = obs["desired_goal"].copy()
-                self.goals[done_idx] = new_goals.reshape(self.goals[done_idx].shape)
-                self.n_exploration_goals += done_idx.size
-        if self.goals is not None:
-            obs["desired_goal"] = self.goals.copy()
+            for info in infos:
+                info["exploration_goal"] = self.sampler is not None and self.source != "env"
+        self._start_episodes(obs, np.flatnonzero(dones))
         return obs, rewards, dones, infos
+
+    def reset(self):
+        obs = self.venv.reset()
+        self.goals = None
+        self._start_episodes(obs, np.arange(self.num_envs))
+        return obs
+
+    def step_wait(self):
+        return self._finish_step(*self.venv.step_wait())

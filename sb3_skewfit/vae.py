@@ -209,6 +209,21 @@ class VAE(nn.Module, abc.ABC):
         """
         return self._encode(self.normalize(x))
 
+    @torch.no_grad()
+    def encode_mean(self, x: ArrayLike, chunk_size: int | None = None) -> torch.Tensor:
+        """
+        Encoder means mu(x): the latent state of RIG (Alg. 2 "mean encoder q_phi"), without
+        gradients, in chunks.
+
+        :param x: a batch in the data space
+        :param chunk_size: inputs per encoder call (``None``: ``8 * default_chunk_size``)
+        :return: shape (B, latent_dim), float32, on the model's device
+        """
+        step = _check_int("chunk_size", 8 * self.default_chunk_size if chunk_size is None else chunk_size, 1)
+        if len(x) == 0:
+            return torch.zeros(0, self.latent_dim, device=self.device)
+        return torch.cat([self.encode(x[start : start + step])[0] for start in range(0, len(x), step)])
+
     def _encode(self, x_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mu, logvar = self._encoder_net(x_norm)
         # Bounded log variance (as SB3 bounds SAC's log_std): a collapsing posterior variance

@@ -48,3 +48,174 @@ SkewFit/FourRooms-v0#her:
   replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
   vec_env_wrapper: null
   callback: null
+
+# ---------------------------------------------------------------------------------------------
+# Visual tasks from 48x48 pixels (App. C.4 Alg. 2, C.5, D): RIG + Skew-Fit (the env id entries),
+# RIG (#rig), RIG + Hazan et al. (#hazan, C.3) and two-core CPU profiles (#cpu, #rig-cpu).
+# The policy sees VAE latents (LatentGoalVecEnv); the buffer stores the frames once and rewards are
+# -||z' - z_g|| recomputed from the current latents (Alg. 2 l. 16). Relabelling (C.3, Alg. 2 l. 14-15):
+# 20% rollout goals, 30% future, 50% from the task's exploration goal distribution (Table 3 "Sample
+# Goals From": p_skewed buffer states, or q_phi^G = the VAE prior N(0, I)).
+# Evaluation (--eval-freq N --eval-episodes K) runs on the env's presampled goal images
+# (eval_env_kwargs) and logs eval/final_<metric> and eval/success_rate.
+
+SkewFit/VisualDoor-v0: &visual_door
+  n_timesteps: 100000              # not in the paper: about the 2019 code's door run (~95K steps)
+  policy: MultiInputPolicy
+  policy_kwargs: "dict(net_arch=[400, 300])"   # Table 2: [400, 300] ReLU policy and Q-function
+  learning_rate: !!float 1e-3      # not in the paper: the 2019 code's SAC learning rate
+  tau: 0.001                       # not in the paper: the 2019 code's target smoothing
+  gamma: 0.99                      # Table 2
+  batch_size: 1024                 # Table 2
+  buffer_size: 100000              # Table 2
+  learning_starts: 10000           # C.3: no network is trained for the first 10K steps
+  train_freq: 1
+  gradient_steps: 2                # Table 2: 2 training batches per time step
+  monitor_kwargs: "dict(info_keywords=('is_success', 'angle_difference'))"   # App. D metric in monitor.csv
+  replay_buffer_class: SkewFitReplayBuffer
+  # Table 3: alpha = -1/2, goals from p_skewed; C.3: 20/30/50 relabelling; Table 2: N = 10 latents for log q.
+  replay_buffer_kwargs: "dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv: &door_wrapper
+        latent_dim: 16             # Table 3
+        beta: 20.0                 # Table 3
+        source: skewed             # Table 3 "Sample Goals From p_skewed" (Alg. 2 l. 6)
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback: &door_vae
+        schedule: c5_1             # Table 3: VAE training schedule 1 (App. C.5)
+        batch_size: 64             # Table 2
+        start_step: 10000          # C.3: delayed with the RL networks; schedule steps count from here
+        model_class: conv          # C.5: the conv beta-VAE of the LatentGoalVecEnv
+  eval_env_kwargs:
+    eval_goals: true               # App. D: final angle difference on presampled goal images
+    n_eval_goals: 100              # not in the paper: size of the presampled goal set
+
+# RIG (Nair et al. 2018, as run in the paper: VAE trained alongside RL, C.3): alpha = 0 (the VAE is
+# trained on uniform buffer samples), exploration and relabelling goals from the prior (Alg. 2 l. 5, 14).
+SkewFit/VisualDoor-v0#rig: &visual_door_rig
+  <<: *visual_door
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *door_wrapper
+        source: prior              # Alg. 2 l. 5: z_g ~ p(z)
+
+# RIG + Hazan et al. (C.3): r = r_Skew-Fit + lambda * (-log q(s')). C.3: on the door every lambda in
+# [100, 10, 1, 0.1, 0.01, 0.001] performed poorly; not in the paper: 0.1 taken (the pusher's best).
+SkewFit/VisualDoor-v0#hazan:
+  <<: *visual_door_rig
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10, hazan_lambda=0.1)"
+
+# Two-core CPU profile (deviation from Tables 2-3 and C.3/C.5 to run a few thousand steps in minutes):
+# batch 128, 1 gradient step, 1K steps before training, a 20K buffer, N = 4 latents, VAE batch 32 and
+# a short schedule (MLE for 1K steps, then Skew-Fit every 500 steps for 50 batches). Same task
+# values (Table 3).
+SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
+  <<: *visual_door
+  n_timesteps: 5000                # deviation: minutes on two cores
+  batch_size: 128                  # deviation (Table 2: 1024)
+  gradient_steps: 1                # deviation (Table 2: 2)
+  buffer_size: 20000               # deviation (Table 2: 1e5)
+  learning_starts: 1000            # deviation (C.3: 10K)
+  replay_buffer_kwargs: "dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=4)"
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback: &cpu_vae
+        schedule:                  # deviation (C.5 schedule 1 trains 1000 / 200 batches every 500 steps)
+          - {until: 1000, every: 500, batches: 100, skew: false}
+          - {until: null, every: 500, batches: 50, skew: true}
+        batch_size: 32             # deviation (Table 2: 64)
+        start_step: 1000           # deviation (C.3: 10K)
+        model_class: conv
+  eval_env_kwargs:
+    eval_goals: true
+    n_eval_goals: 20               # not in the paper: a small goal set for short runs
+
+SkewFit/VisualDoor-v0#rig-cpu:
+  <<: *visual_door_cpu
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=4)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *door_wrapper
+        source: prior              # Alg. 2 l. 5
+
+SkewFit/VisualPusher-v0: &visual_pusher
+  <<: *visual_door
+  n_timesteps: 500000              # not in the paper: about the 2019 code's pusher run (~510K steps)
+  monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"   # App. D metric in monitor.csv
+  # Table 3: alpha = -1, goals from q_phi^G (the VAE prior; the VAE itself is trained on p_skewed).
+  replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv: &pusher_wrapper
+        latent_dim: 4              # Table 3
+        beta: 20.0                 # Table 3
+        source: prior              # Table 3 "Sample Goals From q_phi^G"
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback:
+        <<: *door_vae
+        schedule: c5_2             # Table 3: VAE training schedule 2 (App. C.5)
+
+SkewFit/VisualPusher-v0#rig: &visual_pusher_rig
+  <<: *visual_pusher
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10)"
+
+# RIG + Hazan et al. (C.3): lambda = 0.1, the best of [1, 0.1, 0.01, 0.001, 0.0001] on pushing.
+SkewFit/VisualPusher-v0#hazan:
+  <<: *visual_pusher_rig
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10, hazan_lambda=0.1)"
+
+SkewFit/VisualPusher-v0#cpu: &visual_pusher_cpu
+  <<: *visual_door_cpu
+  monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
+  replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=4)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *pusher_wrapper
+
+SkewFit/VisualPusher-v0#rig-cpu:
+  <<: *visual_pusher_cpu
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=4)"
+
+SkewFit/VisualPickup-v0: &visual_pickup
+  <<: *visual_door
+  n_timesteps: 400000              # not in the paper: about the 2019 code's pickup run (~385K steps)
+  monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"   # App. D metric in monitor.csv
+  # Table 3: alpha = -1, goals from p_skewed.
+  replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv: &pickup_wrapper
+        latent_dim: 16             # Table 3
+        beta: 30.0                 # Table 3
+        source: skewed             # Table 3 "Sample Goals From p_skewed"
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback:
+        <<: *door_vae
+        schedule: c5_2             # Table 3: VAE training schedule 2 (App. C.5)
+
+SkewFit/VisualPickup-v0#rig: &visual_pickup_rig
+  <<: *visual_pickup
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *pickup_wrapper
+        source: prior              # Alg. 2 l. 5
+
+# RIG + Hazan et al. (C.3): lambda = 0.01, the best of [1, 0.1, 0.01, 0.001, 0.0001] on picking.
+SkewFit/VisualPickup-v0#hazan:
+  <<: *visual_pickup_rig
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=10, hazan_lambda=0.01)"
+
+SkewFit/VisualPickup-v0#cpu: &visual_pickup_cpu
+  <<: *visual_door_cpu
+  monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
+  replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=4)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *pickup_wrapper
+
+SkewFit/VisualPickup-v0#rig-cpu:
+  <<: *visual_pickup_cpu
+  replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, n_importance_samples=4)"
+  vec_env_wrapper:
+    - sb3_skewfit.latent.LatentGoalVecEnv:
+        <<: *pickup_wrapper
+        source: prior              # Alg. 2 l. 5
