@@ -2,7 +2,8 @@
 
 Each LOGDIR is a folder holding runs (``<algo>/<ENV>_<n>/`` as rl_zoo3 writes them, or any folder
 below it). Per run the curve is read from ``evaluations.npz`` (SB3's EvalCallback: a metric per
-evaluation) and, for the true-state metrics, from ``eval_metrics.npz`` when present. Runs of one
+evaluation); :class:`~sb3_skewfit.evaluation.GoalEvalCallback` adds the true-state metrics there
+as ``final_<metric>`` arrays. Runs of one
 LOGDIR are one method: the plot shows the mean over its runs (seeds) and the spread (min-max
 band), one line per LOGDIR, against env steps.
 """
@@ -45,7 +46,7 @@ def plot(logdirs: list[str], metric: str, output: str, labels: list[str] | None 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    filename = "evaluations.npz" if metric in ("results", "successes", "ep_lengths") else "eval_metrics.npz"
+    filename = "evaluations.npz"
     labels = labels or [os.path.basename(os.path.normpath(d)) for d in logdirs]
     if len(labels) != len(logdirs):
         raise ValueError(f"--labels: got {len(labels)} labels for {len(logdirs)} log folders")
