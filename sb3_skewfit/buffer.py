@@ -58,7 +58,14 @@ from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
 from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
-from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, weight_entropy
+from sb3_skewfit.skew import (
+    SIRSampler,
+    check_alpha,
+    effective_sample_size,
+    skew_weights,
+    truncate_weights,
+    weight_entropy,
+)
 
 GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
 GOAL_ENV_KEYS = ("observation", "achieved_goal", "desired_goal")
@@ -183,6 +190,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
     :param density_estimator: ``"iwae"`` (App. C.1) or ``"elbo"`` (the 2019 code's mean of log-weights)
     :param refresh_chunk_size: states per density-model call in :meth:`refresh`
     :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
+    :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
+        clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
+        (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
     :param seed: seed of the SIR random generator; None draws one from numpy's global RNG (which
         SB3 seeds from the model's seed before it builds the buffer)
     :param frame_keys: keys stored once per transition in a :class:`~sb3_skewfit.frame_store.FrameStore`
@@ -230,6 +240,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         density_estimator: str = "iwae",
         refresh_chunk_size: int = 4096,
         prior_pool_size: int = 10_000,
+        max_weight_ratio: float | None = None,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -239,6 +250,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         hazan_lambda: float = 0.0,
     ):
         self.alpha = check_alpha(alpha)
+        if max_weight_ratio is not None and not float(max_weight_ratio) >= 1.0:
+            raise ValueError(f"max_weight_ratio must be None or >= 1 (1 = uniform), got {max_weight_ratio!r}")
+        self.max_weight_ratio = None if max_weight_ratio is None else float(max_weight_ratio)
         self.latent = bool(latent)
         try:
             self.hazan_lambda = float(hazan_lambda)
@@ -554,7 +568,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 self._log_density_fill = float(np.mean(log_q))
             if self.skew_active:
                 assert log_q is not None
-                w = skew_weights(log_q, self.alpha)
+                w = truncate_weights(skew_weights(log_q, self.alpha), getattr(self, "max_weight_ratio", None))
                 self._sir = SIRSampler(valid, w)
                 stats["ess"] = effective_sample_size(w)
                 stats["ess_fraction"] = stats["ess"] / valid.size

@@ -36,7 +36,7 @@ import torch
 
 from sb3_skewfit.envs.four_rooms import free_cell_mask, project_to_free, step_dynamics
 from sb3_skewfit.metrics import grid_entropy, histogram_2d
-from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights
+from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, truncate_weights
 from sb3_skewfit.vae import LOG_PROB_ESTIMATORS, MlpVAE
 
 #: Env ids the oracle experiment knows how to "reach" goals in.
@@ -86,8 +86,9 @@ class OracleConfig:
     """most recent states kept in the buffer; None keeps all of them"""
     max_weight_ratio: float | None = None
     """DEVIATION from the paper, off by default (the paper does not clip the weights): truncate
-    each normalised skew weight at max_weight_ratio / N (N = buffer size), then renormalise;
-    bounds how much one rare state can dominate the SIR batches"""
+    the skew weights so that no buffer state gets more than max_weight_ratio / N of p_skewed
+    (N = buffer size; see truncate_weights); bounds how much one rare state, or a noisy
+    underestimate of its density, can dominate the SIR batches"""
     bins: int = 20
     """grid cells per side for the entropies (App. C.2: 20 x 20 over [-10, 10]^2)"""
     seed: int = 0
@@ -140,20 +141,6 @@ class OracleConfig:
         self.hidden_sizes = [int(h) for h in self.hidden_sizes]
 
 
-def truncate_weights(weights: np.ndarray, max_weight_ratio: float | None) -> np.ndarray:
-    """The optional stabiliser (a deviation, see ``OracleConfig.max_weight_ratio``).
-
-    Truncated importance weights (Ionides, 2008): w_i <- min(w_i, ratio / N), renormalised.
-
-    :param weights: (N,) normalised skew weights
-    :param max_weight_ratio: largest allowed w_i * N before renormalising; None returns the weights
-    """
-    if max_weight_ratio is None:
-        return weights
-    w = np.minimum(weights, max_weight_ratio / weights.size)
-    return w / w.sum()
-
-
 def _entropy(points: np.ndarray, env, mask: np.ndarray, bins: int) -> float:
     return grid_entropy(points, env.low, env.high, bins, mask, normalise=True) + 0.0  # no -0.0
 
@@ -183,10 +170,9 @@ def run_oracle(config: OracleConfig) -> dict:
     max_nats = math.log(int(mask.sum()))
 
     def reach(goals: np.ndarray) -> np.ndarray:
-        # The oracle: teleport to the goal (projected to free space), then the Gaussian noise
-        # of the dynamics, stopped at walls (App. D).
-        target = project_to_free(goals, walls, low, high)
-        return step_dynamics(target, target, rng, walls, env.noise_std, low, high)
+        # The oracle: teleport to the goal, then the Gaussian noise of the dynamics, stopped at
+        # walls (App. D): one env step from the goal itself.
+        return step_dynamics(goals, goals, rng, walls, env.noise_std, low, high)
 
     vae = MlpVAE(
         input_dim=2, latent_dim=config.latent_dim, hidden_sizes=config.hidden_sizes,
@@ -224,8 +210,9 @@ def run_oracle(config: OracleConfig) -> dict:
     history = []
     for it in range(config.iterations):
         t0 = time.perf_counter()
-        # 1-3. Goals from q_phi^G with the decoder noise (mean-only sampling collapses, see the
-        # calibration notes), reached by the oracle, appended to the buffer.
+        # 1-3. Goals from q_phi^G, decoder noise included: while the posterior is collapsed (the
+        # initial spread is below the decoder std) the decoder mean alone puts every goal on one
+        # point. Goals are projected to free space as the env does, reached, and stored.
         goals = project_to_free(vae.sample(config.goals_per_iteration, noise=True).numpy(), walls, low, high)
         states = reach(goals)
         buffer = np.concatenate([buffer, states])
@@ -302,65 +289,78 @@ def run_alphas(config: OracleConfig, alphas: list[float]) -> dict:
     return {"runs": [run_oracle(c) for c in configs]}
 
 
-def plot_results(results: dict, path: str) -> None:
-    """Entropy curves (goals / states / buffer, ESS) per alpha and final heatmaps, to a PNG.
+def make_figure(results: dict):
+    """Entropy curves (goals / states / buffer, ESS) per run and the last iteration's heatmaps.
 
-    :param results: the output of :func:`run_alphas` (or ``{"runs": [run_oracle(...)]}``)
-    :param path: PNG file to write
+    :param results: the output of :func:`run_alphas` (or ``{"runs": [run_oracle(...)]}``), with
+        optional ``"names"``, one legend label per run
+    :return: a matplotlib Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.colors import PowerNorm
     from matplotlib.patches import Rectangle
 
     runs = results["runs"]
-    n_cols = max(4, 2 * len(runs))
-    fig = plt.figure(figsize=(3.4 * n_cols, 7.0))
-    grid = fig.add_gridspec(2, n_cols)
+    names = results.get("names") or [f"alpha = {run['config']['alpha']:g}" for run in runs]
+    # Row 0: the curves; then one row of heatmaps (goals, buffer) per two runs.
+    rows = 1 + (len(runs) + 1) // 2
+    fig = plt.figure(figsize=(15, 3.8 * rows))
+    grid = fig.add_gridspec(rows, 4)
     curves = [("entropy_goals", "generated goals"), ("entropy_states", "states reached"),
               ("entropy_buffer", "whole buffer")]
-    span = n_cols // 4
     for k, (key, title) in enumerate(curves):
-        ax = fig.add_subplot(grid[0, k * span:(k + 1) * span])
-        for run in runs:
+        ax = fig.add_subplot(grid[0, k])
+        for name, run in zip(names, runs):
             its = [r["iteration"] for r in run["iterations"]]
-            ax.plot(its, [r[key] for r in run["iterations"]], label=f"alpha = {run['config']['alpha']:g}")
+            ax.plot(its, [r[key] for r in run["iterations"]], label=name)
         ax.axhline(1.0, color="k", ls="--", lw=1, label="max (uniform)")
         ax.set_ylim(0, 1.05)
-        ax.set_title(f"H({title}) / log(#cells)")
+        ax.set_title(f"H({title}) / log(#cells)", fontsize=10)
         ax.set_xlabel("iteration")
         if k == 0:
-            ax.legend(fontsize=8)
-    ax = fig.add_subplot(grid[0, 3 * span:])
-    for run in runs:
+            ax.legend(fontsize=7)
+    ax = fig.add_subplot(grid[0, 3])
+    for name, run in zip(names, runs):
         ax.plot([r["iteration"] for r in run["iterations"]],
-                [100 * r["ess_fraction"] for r in run["iterations"]], label=f"alpha = {run['config']['alpha']:g}")
+                [100 * r["ess_fraction"] for r in run["iterations"]], label=name)
     ax.set_yscale("log")
-    ax.set_title("ESS of the skew weights (% of buffer)")
+    ax.set_title("ESS of the skew weights (% of buffer)", fontsize=10)
     ax.set_xlabel("iteration")
 
-    for j, run in enumerate(runs):
+    for j, (name, run) in enumerate(zip(names, runs)):
         low, high = run["low"], run["high"]
         extent = (low[0], high[0], low[1], high[1])
-        for k, name in enumerate(("goals", "buffer")):
-            ax = fig.add_subplot(grid[1, 2 * j + k])
-            counts = np.asarray(run["final_heatmaps"][name], dtype=float)
+        for k, key in enumerate(("goals", "buffer")):
+            ax = fig.add_subplot(grid[1 + j // 2, 2 * (j % 2) + k])
+            counts = np.asarray(run["final_heatmaps"][key], dtype=float)
             ax.imshow(counts.T, origin="lower", extent=extent, cmap="viridis", norm=PowerNorm(0.4))
             for x0, y0, x1, y1 in run["walls"]:
                 x0, x1 = max(x0, low[0]), min(x1, high[0])
                 y0, y1 = max(y0, low[1]), min(y1, high[1])
                 ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="white"))
             last = run["iterations"][-1]
-            label = "generated goals" if name == "goals" else "buffer states"
-            ax.set_title(f"alpha = {run['config']['alpha']:g}: {label}\nit {last['iteration']}, "
-                         f"H = {last['entropy_' + name]:.2f}", fontsize=9)
+            label = "generated goals" if key == "goals" else "buffer states"
+            ax.set_title(f"{name}: {label}\nit {last['iteration']}, H = {last['entropy_' + key]:.2f}",
+                         fontsize=9)
             ax.set_xticks([])
             ax.set_yticks([])
     fig.tight_layout()
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
+    return fig
+
+
+def plot_results(results: dict, path: str) -> None:
+    """:func:`make_figure` written to a PNG (missing parent folders are created).
+
+    :param results: the output of :func:`run_alphas`
+    :param path: PNG file to write
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = make_figure(results)
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     fig.savefig(path, dpi=100)
     plt.close(fig)
 

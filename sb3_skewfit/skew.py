@@ -68,6 +68,34 @@ def skew_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
     return w / w.sum()
 
 
+def truncate_weights(weights: np.ndarray, max_weight_ratio: float | None) -> np.ndarray:
+    """An optional stabiliser of p_skewed, a deviation from the paper (which has no clipping).
+
+    Truncated importance weights (Ionides, 2008): w_i <- min(w_i, c) / sum_j min(w_j, c), with
+    the threshold c chosen so that the largest weight AFTER renormalising is max_weight_ratio / N.
+    Weights already below that bound are returned unchanged; max_weight_ratio = 1 gives uniform.
+
+    :param weights: (N,) normalised skew weights
+    :param max_weight_ratio: largest allowed N * w_i, >= 1; None returns ``weights`` itself
+    """
+    if max_weight_ratio is None:
+        return weights
+    w = np.asarray(weights, dtype=np.float64)
+    n, r = w.size, float(max_weight_ratio)
+    if w.max() * n <= r * (1 + 1e-12):
+        return w
+    # With the k largest weights capped at c: c / (k c + tail_k) = r / n, i.e.
+    # c = r tail_k / (n - r k); the right k is the first whose next weight is already <= c.
+    desc = np.sort(w)[::-1]
+    tail = np.cumsum(desc[::-1])[::-1][1:]  # tail[k - 1] = sum of desc[k:], summed small to large
+    k = np.arange(1, n)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(n - r * k > 0, r * tail / (n - r * k), np.inf)
+    first = int(np.argmax(desc[1:] <= c * (1 + 1e-9)))
+    capped = np.minimum(w, c[first])
+    return capped / capped.sum()
+
+
 def effective_sample_size(weights: np.ndarray) -> float:
     """Kish effective sample size 1 / sum w_i^2 of normalised weights (N for uniform, 1 for a spike)."""
     w = np.asarray(weights, dtype=np.float64)

@@ -214,3 +214,14 @@ def test_drop_in_with_algorithms_and_save_load(algo, tmp_path):
     np.random.seed(3)
     a = new.sample(16)
     assert a.rewards.shape == (16, 1)
+
+
+def test_max_weight_ratio_truncates_p_skewed():
+    buf, venv = make_buffer(alpha=-1.0, max_weight_ratio=2.0, seed=0)
+    fill([buf], venv, 100)
+    buf.refresh(QuadraticDensity((N_BITS,), scale=20.0))  # a steep density: very uneven weights
+    p = buf._sir.probabilities()
+    assert p.max() * p.size <= 2.0 + 1e-9
+    assert p.sum() == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="max_weight_ratio"):
+        make_buffer(max_weight_ratio=0.5)
