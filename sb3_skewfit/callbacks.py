@@ -230,6 +230,7 @@ class VAETrainingCallback(BaseCallback):
         self.history: list[dict[str, float]] = []
         self.log_images = int(log_images)
         self.latent_env: LatentGoalVecEnv | None = None
+        self._initialised = False
 
     # ------------------------------------------------------------------ set-up
     @property
@@ -259,6 +260,7 @@ class VAETrainingCallback(BaseCallback):
         self.vae.to(self.device)
         if self.optimizer is None:
             self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+        self._initialised = True
 
     def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
         """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
@@ -338,7 +340,8 @@ class VAETrainingCallback(BaseCallback):
         self.model._last_obs = obs  # type: ignore[assignment]
 
     def _on_training_end(self) -> None:
-        if self.save_path is not None:
+        # Not after a failed set-up (e.g. a corrupt checkpoint): that error must surface, not a save.
+        if self.save_path is not None and getattr(self, "_initialised", False):
             self.save(os.path.join(self.save_path, "vae.pt"))
 
     # ------------------------------------------------------------------ the work

@@ -1,5 +1,6 @@
 """``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
-``oracle`` (the Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
+``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the
+Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
 runs rl_zoo3's training with ``zoo_configs/<algo>.yml``. A config file holds one entry per env id
@@ -18,6 +19,7 @@ from __future__ import annotations
 import argparse
 import difflib
 import os
+import re
 import sys
 import types
 from importlib import resources
@@ -80,7 +82,7 @@ def _make_experiment_manager(variant: str | None):
     import rl_zoo3.exp_manager as exp_manager_module
     import yaml
     from rl_zoo3.exp_manager import ExperimentManager
-    from stable_baselines3.common.callbacks import EvalCallback
+    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
     import sb3_skewfit
     import sb3_skewfit.buffer
@@ -137,6 +139,9 @@ def _make_experiment_manager(variant: str | None):
             finally:
                 exp_manager_module.EvalCallback = EvalCallback
             for cb in self.callbacks:
+                if isinstance(cb, CheckpointCallback) and self.save_replay_buffer:
+                    # The zoo saves the buffer only at the end: keep one per checkpoint, to resume from it.
+                    cb.save_replay_buffer = True
                 if isinstance(cb, VAETrainingCallback):
                     if cb.save_path is None:
                         cb.save_path = self.save_path
@@ -145,7 +150,47 @@ def _make_experiment_manager(variant: str | None):
                     if self.continue_training and cb.load_path is None:
                         cb.load_path = vae_checkpoint_for(self.trained_agent)
 
+        def _load_pretrained_agent(self, hyperparams, env):
+            model = super()._load_pretrained_agent(hyperparams, env)
+            # The zoo loads the run's final replay_buffer.pkl; a checkpoint has its own.
+            path = replay_buffer_checkpoint_for(self.trained_agent)
+            if path is not None:
+                print(f"Loading replay buffer {path}")
+                model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
+            return model
+
+        def learn(self, model):
+            buffer = getattr(model, "replay_buffer", None)
+            if not self.continue_training or buffer is None or buffer.size() == 0:
+                return super().learn(model)  # an empty buffer needs learning_starts again: the zoo's reset
+            # Resumed with its buffer: keep the step count, so the VAE schedule and checkpoint names continue.
+            # Patched on the class for this call: an instance attribute would be saved in checkpoints.
+            cls = type(model)
+            own, original = cls.__dict__.get("learn"), cls.learn
+
+            def learn(self_, *a, **kw):
+                return original(self_, *a, **{**kw, "reset_num_timesteps": False})
+
+            cls.learn = learn
+            try:
+                return super().learn(model)
+            finally:
+                if own is None:
+                    del cls.learn
+                else:
+                    cls.learn = own
+
     return SkewFitExperimentManager
+
+
+def replay_buffer_checkpoint_for(agent_path: str) -> str | None:
+    """``rl_model_replay_buffer_<steps>_steps.pkl`` beside an ``rl_model_<steps>_steps.zip``, or None."""
+    name = os.path.basename(agent_path)
+    match = re.fullmatch(r"(.+)_(\d+)_steps\.zip", name)
+    if match is None:
+        return None
+    path = os.path.join(os.path.dirname(agent_path), f"{match.group(1)}_replay_buffer_{match.group(2)}_steps.pkl")
+    return path if os.path.isfile(path) else None
 
 
 def vae_checkpoint_for(agent_path: str) -> str | None:
@@ -237,6 +282,60 @@ def cmd_enjoy(argv: list[str]) -> None:
     rl_zoo3.enjoy.enjoy()
 
 
+def cmd_record_video(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(
+        prog="sb3_skewfit record-video",
+        description="Write an MP4 of a trained pixel agent: each frame is the observation beside its goal image.",
+    )
+    parser.add_argument("--algo", default=DEFAULT_ALGO)
+    parser.add_argument("--env", default="SkewFit/VisualDoor-v0")
+    parser.add_argument("-f", "--folder", default="logs", help="rl_zoo3 log folder")
+    parser.add_argument("--exp-id", type=int, default=0, help="run id (0: the latest)")
+    parser.add_argument("--load-best", action="store_true")
+    parser.add_argument("--load-checkpoint", default=None, help="steps of an rl_model_<steps>_steps.zip checkpoint")
+    parser.add_argument("--load-last-checkpoint", action="store_true")
+    parser.add_argument("-n", "--n-episodes", type=int, default=1)
+    parser.add_argument("-o", "--output", default=None, help="the .mp4 (default: <run>/videos/<model name>.mp4)")
+    parser.add_argument("--scale", type=int, default=4, help="upscaling of the 48x48 frames")
+    parser.add_argument("--fps", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--env-kwargs", type=str, nargs="+", default=None, help="env keyword arguments key:value")
+    args = parser.parse_args(argv)
+    check_algo(args.algo)
+    check_env_id(args.env)
+    import numpy as np
+    from rl_zoo3.utils import EnvironmentName, StoreDict, get_model_path
+
+    from sb3_skewfit.video import record_video
+
+    env_kwargs: dict[str, Any] = {}
+    if args.env_kwargs:
+        holder = argparse.Namespace()
+        StoreDict(option_strings=[], dest="env_kwargs")(parser, holder, args.env_kwargs)
+        env_kwargs = holder.env_kwargs
+    try:
+        name_prefix, model_path, log_path = get_model_path(
+            args.exp_id, args.folder, args.algo, EnvironmentName(args.env),
+            args.load_best, args.load_checkpoint, args.load_last_checkpoint,
+        )
+    except (AssertionError, ValueError) as e:
+        raise CLIError(str(e).strip().splitlines()[0] if str(e).strip() else f"no trained {args.algo} model for {args.env}") from None
+    vae_path = vae_checkpoint_for(model_path)
+    if vae_path is None:
+        raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
+    output = args.output or os.path.join(log_path, "videos", f"{name_prefix}.mp4")
+    result = record_video(
+        model_path, args.env, output, algo=args.algo, n_episodes=args.n_episodes, env_kwargs=env_kwargs,
+        scale=args.scale, fps=args.fps, seed=args.seed, vae_path=vae_path,
+    )
+    metrics = ", ".join(
+        f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"
+    )
+    print(f"wrote {result['n_frames']} frames of {len(result['episodes'])} episodes to {result['path']} ({result['kind']})")
+    if metrics:
+        print(f"final metrics (mean over episodes): {metrics}")
+
+
 def cmd_oracle(argv: list[str]) -> None:
     from sb3_skewfit.oracle import main as oracle_main
 
@@ -249,7 +348,13 @@ def cmd_plot(argv: list[str]) -> None:
     plot_main(argv)
 
 
-COMMANDS = {"train": cmd_train, "enjoy": cmd_enjoy, "oracle": cmd_oracle, "plot": cmd_plot}
+COMMANDS = {
+    "train": cmd_train,
+    "enjoy": cmd_enjoy,
+    "record-video": cmd_record_video,
+    "oracle": cmd_oracle,
+    "plot": cmd_plot,
+}
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -310,7 +310,7 @@ class VAE(nn.Module, abc.ABC):
         :param estimator: ``"iwae"`` or ``"elbo"``
         :param chunk_size: inputs per chunk; the decoder runs once per chunk, on
             N * chunk_size latents
-            (``None``: ``default_chunk_size`` of the model)
+            (``None``: ``default_chunk_size`` of the model, ``cpu_chunk_size`` on CPU where set)
         :param eps: optional standard normal noise of shape (n_samples, B, latent_dim):
             z_i = mu + std * eps[i]; for reproducible estimates
         :param generator: random generator on the model's device, used when ``eps`` is None
@@ -319,9 +319,12 @@ class VAE(nn.Module, abc.ABC):
         n_samples = _check_int("n_samples", n_samples, 1)
         if estimator not in LOG_PROB_ESTIMATORS:
             raise ValueError(f"estimator must be one of {LOG_PROB_ESTIMATORS}, got {estimator!r}")
-        chunk_size = _check_int(
-            "chunk_size", self.default_chunk_size if chunk_size is None else chunk_size, 1
-        )
+        if chunk_size is None:
+            # On CPU smaller decoder batches stay in cache (ConvVAE: 1.5x faster at 64 than 256).
+            on_cpu = self.device.type == "cpu"
+            chunk_size = getattr(self, "cpu_chunk_size", None) if on_cpu else None
+            chunk_size = self.default_chunk_size if chunk_size is None else chunk_size
+        chunk_size = _check_int("chunk_size", chunk_size, 1)
         n_total = len(x)
         if eps is not None and tuple(eps.shape) != (n_samples, n_total, self.latent_dim):
             raise ValueError(
@@ -356,7 +359,8 @@ class VAE(nn.Module, abc.ABC):
         # 2pi terms of log p(z) and log q(z|x) cancel.
         log_prior_ratio = 0.5 * (eps.pow(2) + logvar - z.pow(2)).sum(dim=-1)
         mean = self.decode(z.reshape(n_samples * batch, self.latent_dim))
-        sq_err = (mean.reshape(n_samples, batch, -1) - x_norm.reshape(1, batch, -1)).pow(2)
+        # In place: the decoder output is a fresh tensor, and one fewer N x B image temporary.
+        sq_err = mean.reshape(n_samples, batch, -1).sub_(x_norm.reshape(1, batch, -1)).square_()
         dim = sq_err.shape[-1]
         log_std = self.decoder_log_std
         log_px_z = (-0.5 * math.exp(-2.0 * log_std) * sq_err.sum(dim=-1)
@@ -545,6 +549,7 @@ class ConvVAE(VAE):
     """
 
     default_chunk_size = 256  # 10 x 256 decoded images of 48x48x3 floats: about 70 MB per call
+    cpu_chunk_size = 64  # log_prob on CPU (benchmarks/RESULTS_visual.md)
 
     def __init__(
         self,

@@ -1,0 +1,157 @@
+"""Videos of a trained latent-goal agent: each frame is the observation beside its goal image.
+
+:func:`record_video` loads a model trained from pixels (an rl_zoo3 run folder: the model zip and
+the VAE saved with it, ``<model>_vae.pt`` beside a checkpoint or the run's ``vae.pt``), runs
+episodes on the image env through a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` with that VAE
+and the deterministic policy, and writes an MP4 (``cv2.VideoWriter``, ``mp4v``). Where OpenCV
+cannot write it, the frames go to a folder of PNG files instead. Frames are written as they are
+produced, so long videos need no more memory than one frame.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+
+SEPARATOR = 2  # white pixels between observation and goal (before upscaling)
+
+
+def side_by_side(observation: np.ndarray, goal: np.ndarray, scale: int = 4) -> np.ndarray:
+    """One HWC uint8 RGB frame: ``observation | goal``, upscaled ``scale`` times (nearest)."""
+    sep = np.full((observation.shape[0], SEPARATOR, 3), 255, dtype=np.uint8)
+    frame = np.concatenate([observation, sep, goal], axis=1)
+    return np.repeat(np.repeat(frame, scale, axis=0), scale, axis=1)
+
+
+class FrameWriter:
+    """Writes RGB frames one at a time: an MP4 through OpenCV, else PNG files in a folder.
+
+    :param path: the ``.mp4`` file; the PNG fallback writes ``<path without .mp4>_frames/``
+    :param fps: frames per second of the MP4
+    """
+
+    def __init__(self, path: str, fps: int = 20):
+        self.path, self.fps = path, int(fps)
+        self.kind: str | None = None
+        self.n_frames = 0
+        self._writer: Any = None
+        self._cv2: Any = None
+
+    def _open(self, frame: np.ndarray) -> None:
+        folder = os.path.dirname(os.path.abspath(self.path))
+        os.makedirs(folder, exist_ok=True)
+        try:
+            import cv2
+
+            writer = cv2.VideoWriter(self.path, cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (frame.shape[1], frame.shape[0]))
+            if writer.isOpened():
+                self._writer, self._cv2, self.kind = writer, cv2, "mp4"
+                return
+            writer.release()
+        except ImportError:
+            pass
+        # No usable MP4 codec: one PNG per frame, still written incrementally.
+        self.path = os.path.splitext(self.path)[0] + "_frames"
+        os.makedirs(self.path, exist_ok=True)
+        self.kind = "png"
+
+    def write(self, frame: np.ndarray) -> None:
+        if self.kind is None:
+            self._open(frame)
+        if self.kind == "mp4":
+            self._writer.write(self._cv2.cvtColor(np.ascontiguousarray(frame), self._cv2.COLOR_RGB2BGR))
+        else:
+            from PIL import Image
+
+            Image.fromarray(frame).save(os.path.join(self.path, f"frame_{self.n_frames:06d}.png"))
+        self.n_frames += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.release()
+            self._writer = None
+
+    def __enter__(self) -> FrameWriter:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def find_vae_checkpoint(model_path: str) -> str:
+    """The VAE saved with a model (``<model>_vae.pt``, else ``vae.pt`` in the model's folder)."""
+    stem = model_path[:-4] if model_path.endswith(".zip") else model_path
+    for candidate in (stem + "_vae.pt", os.path.join(os.path.dirname(model_path), "vae.pt")):
+        if os.path.isfile(candidate):
+            return candidate
+    raise FileNotFoundError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
+
+
+def record_video(
+    model_path: str,
+    env_id: str,
+    out_path: str,
+    algo: str = "sac",
+    n_episodes: int = 1,
+    env_kwargs: dict[str, Any] | None = None,
+    scale: int = 4,
+    fps: int = 20,
+    seed: int = 0,
+    vae_path: str | None = None,
+) -> dict[str, Any]:
+    """Run ``n_episodes`` with the deterministic policy and write them as one video.
+
+    :param model_path: the model zip
+    :param env_id: the image goal env id (e.g. ``SkewFit/VisualDoor-v0``)
+    :param out_path: the ``.mp4`` to write
+    :param algo: the rl_zoo3 algorithm name of the model
+    :param n_episodes: episodes to record
+    :param env_kwargs: keyword arguments of the env
+    :param scale: upscaling factor of the 48x48 frames
+    :param fps: frames per second
+    :param seed: seed of the env
+    :param vae_path: the VAE checkpoint; None finds the one saved with the model
+    :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}]}``
+    """
+    from rl_zoo3 import ALGOS
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
+    from sb3_skewfit.latent import LatentGoalVecEnv
+    from sb3_skewfit.vae import load_vae
+
+    if int(n_episodes) < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
+    if int(scale) < 1:
+        raise ValueError(f"scale must be >= 1, got {scale!r}")
+    if not os.path.isfile(model_path):
+        raise FileNotFoundError(f"model {model_path} does not exist")
+    if algo not in ALGOS:
+        raise ValueError(f"unknown algo {algo!r}: use one of {sorted(ALGOS)}")
+    vae, _ = load_vae(vae_path or find_vae_checkpoint(model_path), device="cpu")
+    venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
+    env = LatentGoalVecEnv(venv, latent_dim=vae.latent_dim, vae=vae, device="cpu", seed=seed)
+    # The policy only: a small buffer instead of the training one (its frames are not needed).
+    model = ALGOS[algo].load(model_path, env=env, device="cpu", custom_objects={"buffer_size": 1000, "learning_starts": 0})
+    episodes: list[dict[str, Any]] = []
+    obs = env.reset()
+    length = 0
+    with FrameWriter(out_path, fps=fps) as writer:
+        while len(episodes) < n_episodes:
+            assert env.frames is not None and env.goal_frames is not None
+            writer.write(side_by_side(env.frames[0], env.goal_frames[0], scale))
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, dones, infos = env.step(action)
+            length += 1
+            if dones[0]:
+                frames = infos[0]["frames"]
+                writer.write(side_by_side(frames["next"], frames["goal"], scale))  # the episode's last state
+                # The env's final true-state metrics (e.g. angle_difference, App. D).
+                metrics = {k: float(v) for k, v in infos[0].items() if isinstance(v, (float, np.floating))}
+                episodes.append({"length": length, **metrics})
+                length = 0
+        result = {"path": writer.path, "kind": writer.kind, "n_frames": writer.n_frames, "episodes": episodes}
+    env.close()
+    return result
