@@ -549,7 +549,7 @@ class ConvVAE(VAE):
     """
 
     default_chunk_size = 256  # 10 x 256 decoded images of 48x48x3 floats: about 70 MB per call
-    cpu_chunk_size = 64  # log_prob on CPU (benchmarks/RESULTS_visual.md)
+    cpu_chunk_size = 64  # log_prob on CPU (benchmarks/RESULTS.md)
 
     def __init__(
         self,
