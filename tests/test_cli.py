@@ -1,13 +1,11 @@
 import os
-import subprocess
-import sys
 
 import pytest
 import yaml
 
 from sb3_skewfit.cli import config_dir, vae_checkpoint_for
+from cli_helpers import run_cli as run
 
-CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
 FAST = [
     "-params",
@@ -19,10 +17,6 @@ FAST = [
 ]
 
 
-def run(args, cwd, timeout=300):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    env.pop("SB3_SKEWFIT_DEBUG", None)
-    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
 
 
 def test_bundled_configs_are_installed():

@@ -1,8 +1,6 @@
 """RIG / RIG + Skew-Fit from pixels: LatentGoalVecEnv, the latent buffer, the conv VAE callback."""
 
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from sb3_skewfit.callbacks import VAETrainingCallback, build_density_model
 from sb3_skewfit.evaluation import GoalEvalCallback
 from sb3_skewfit.latent import LatentGoalVecEnv, latent_distance_reward
 from sb3_skewfit.vae import ConvVAE, save_vae
+from cli_helpers import run_cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 EP_LEN = 100  # Table 3 path length of the door
@@ -355,7 +354,6 @@ def test_visual_configs_follow_tables_2_and_3(algo):
                 assert (vae["schedule"], vae["batch_size"], vae["start_step"]) == (table["schedule"], 64, 10_000)
 
 
-CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
 TINY = [
     "-params",
     "policy_kwargs:dict(net_arch=[16,16])",
@@ -366,10 +364,6 @@ TINY = [
 ]
 
 
-def run_cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    env.pop("SB3_SKEWFIT_DEBUG", None)
-    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
 
 
 def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):

@@ -3,7 +3,6 @@
 import copy
 import hashlib
 import os
-import subprocess
 import sys
 
 import numpy as np
@@ -14,9 +13,9 @@ from stable_baselines3.common.save_util import load_from_pkl
 from sb3_skewfit import cli
 from sb3_skewfit.callbacks import VAETrainingCallback
 from sb3_skewfit.vae import load_vae, save_vae
+from cli_helpers import run_cli as _run_cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
-CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
 TINY = [
     "--variant", "cpu", "--num-threads", "1", "--eval-freq", "-1", "--verbose", "0",
     "-params",
@@ -30,9 +29,7 @@ TINY = [
 
 
 def run_cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore", SB3_SKEWFIT_CACHE=str(cwd / "cache"))
-    env.pop("SB3_SKEWFIT_DEBUG", None)
-    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
+    return _run_cli(args, cwd, isolated_cache=True)
 
 
 def digest(path):

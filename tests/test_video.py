@@ -1,18 +1,17 @@
 """``sb3_skewfit record-video``: an MP4 of a trained pixel agent, observation beside goal."""
 
 import os
-import subprocess
 import sys
 
 import numpy as np
 import pytest
 
 from sb3_skewfit.video import FrameWriter, side_by_side
+from cli_helpers import run_cli as _run_cli
 
 cv2 = pytest.importorskip("cv2")
 
 ENV_ID = "SkewFit/VisualDoor-v0"
-CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
 TINY = [
     "--variant", "cpu", "--num-threads", "1", "--eval-freq", "-1", "--verbose", "0",
     "-params", "policy_kwargs:dict(net_arch=[16,16])", "learning_starts:150", "batch_size:32",
@@ -22,9 +21,7 @@ TINY = [
 
 
 def run_cli(args, cwd):
-    env = dict(os.environ, PYTHONWARNINGS="ignore", SB3_SKEWFIT_CACHE=str(cwd / "cache"))
-    env.pop("SB3_SKEWFIT_DEBUG", None)
-    return subprocess.run(CLI + args, cwd=cwd, capture_output=True, text=True, timeout=300, env=env)
+    return _run_cli(args, cwd, isolated_cache=True)
 
 
 def test_record_video_of_a_trained_run(tmp_path):

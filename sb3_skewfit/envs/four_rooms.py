@@ -116,6 +116,15 @@ def _as_points(points, name: str) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 # Layout
 # --------------------------------------------------------------------------------------------
+def _point_pair(a, a_name: str, b, b_name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Two point arrays broadcast against each other (e.g. positions and their targets)."""
+    a, b = _as_points(a, a_name), _as_points(b, b_name)
+    try:
+        return np.broadcast_arrays(a, b)
+    except ValueError:
+        raise ValueError(f"{a_name} and {b_name} must have broadcastable shapes, got {a.shape} and {b.shape}") from None
+
+
 def four_rooms_walls(
     half_thickness: float = 0.25,
     door_width: float = 1.5,
@@ -283,12 +292,7 @@ def move_with_walls(start, target, walls, low=ARENA_LOW, high=ARENA_HIGH, eps: f
     """
     boxes = _as_walls(walls)
     lo, hi = _as_bounds(low, high)
-    s = _as_points(start, "start")
-    t = _as_points(target, "target")
-    try:
-        s, t = np.broadcast_arrays(s, t)
-    except ValueError:
-        raise ValueError(f"start and target must have broadcastable shapes, got {s.shape} and {t.shape}") from None
+    s, t = _point_pair(start, "start", target, "target")
     return _move(s.reshape(-1, 2), t.reshape(-1, 2), boxes, lo, hi, eps).reshape(s.shape)
 
 
@@ -336,14 +340,7 @@ def step_dynamics(
     noise_std = _check_noise_std(noise_std)
     boxes = _as_walls(walls)
     lo, hi = _as_bounds(low, high)
-    pos = _as_points(position, "position")
-    tgt = _as_points(target, "target")
-    try:
-        pos, tgt = np.broadcast_arrays(pos, tgt)
-    except ValueError:
-        raise ValueError(
-            f"position and target must have broadcastable shapes, got {pos.shape} and {tgt.shape}"
-        ) from None
+    pos, tgt = _point_pair(position, "position", target, "target")
     gen = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
     out = _dynamics(pos.reshape(-1, 2), tgt.reshape(-1, 2), gen, boxes, noise_std, lo, hi)
     return out.reshape(pos.shape)
