@@ -3,8 +3,10 @@
 A refresh after a VAE update re-encodes every stored frame (observation, next observation, goal)
 and recomputes log q(s') of every stored next frame with the App. C.1 estimate (IWAE, N latents).
 
-- ours: ``SkewFitReplayBuffer(latent=True).refresh(vae)`` (float32, each distinct frame encoded
-  once, the N latents of a chunk decoded in one call);
+- ours: ``SkewFitReplayBuffer(latent=True).refresh(vae)`` (each distinct frame encoded once, the
+  N latents of a chunk decoded in one call, the last deconvolution run as its sub-pixel
+  convolution), with ``log_prob_precision="float32"`` and with ``"bfloat16"`` (the ``auto``
+  setting of the zoo configs on CPUs with AMX / AVX-512 BF16 and on CUDA);
 - naive (written here, as the 2019 code's refresh did it): chunks of 512 slots, a float64 copy of
   the VAE, obs / next / goal frames of each slot encoded, then a Python loop over the N latents,
   one decoder call each.
@@ -51,7 +53,8 @@ def real_frames(n: int, seed: int = 0) -> np.ndarray:
     return np.stack(out[:n])
 
 
-def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int, seed: int = 0):
+def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int, seed: int = 0,
+                precision: str = "float32"):
     from gymnasium import spaces
 
     from sb3_skewfit.buffer import SkewFitReplayBuffer
@@ -62,7 +65,7 @@ def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int
     act_space = spaces.Box(-1, 1, shape=(3,), dtype=np.float32)
     buffer = SkewFitReplayBuffer(
         n_frames, obs_space, act_space, env=None, device="cpu", latent=True, frame_shape=base.shape[1:],
-        alpha=-1.0, n_importance_samples=n_samples, episode_frames_capacity=2 * (n_frames // EP_LEN) + 4,
+        alpha=-1.0, n_importance_samples=n_samples, log_prob_precision=precision, episode_frames_capacity=2 * (n_frames // EP_LEN) + 4,
     )
 
     def noisy() -> np.ndarray:
@@ -121,12 +124,29 @@ def naive_refresh(buffer, vae, n_samples: int, chunk: int = 512) -> tuple[np.nda
     return log_q, z_next_all
 
 
+def train_vae(vae, frames: np.ndarray, batches: int, seed: int = 0):
+    """A few Adam steps on the rendered frames, so that log q has realistic magnitudes."""
+    gen = th.Generator().manual_seed(seed)
+    data = th.as_tensor(frames)
+    opt = th.optim.Adam(vae.parameters(), lr=1e-3)
+    vae.train()
+    for _ in range(batches):
+        idx = th.randint(0, len(data), (64,), generator=gen)
+        loss = vae.loss(data[idx])["loss"]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return vae.eval()
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--frames", type=int, default=5000, help="transitions stored (default 5000)")
     parser.add_argument("--real-frames", type=int, default=200, help="rendered VisualDoor frames repeated with noise")
     parser.add_argument("--n-samples", type=int, default=10, help="N of the IWAE estimate (App. C.1: 10)")
     parser.add_argument("--latent-dim", type=int, default=16)
+    parser.add_argument("--train-batches", type=int, default=300,
+                        help="VAE batches of 64 on the rendered frames before timing (0: untrained)")
     parser.add_argument("--repeats", type=int, default=2, help="timed runs of each; the best is reported")
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", default=None)
@@ -135,54 +155,72 @@ def main(argv: list[str] | None = None) -> None:
     th.set_num_threads(args.threads)
     th.manual_seed(0)
 
-    from sb3_skewfit.vae import ConvVAE
+    from sb3_skewfit.vae import ConvVAE, native_bfloat16
 
     t0 = time.perf_counter()
     base = real_frames(args.real_frames)
     buffer = fill_buffer(args.frames, base, args.latent_dim, args.n_samples)
     fill_s = time.perf_counter() - t0
-    vae = ConvVAE(latent_dim=args.latent_dim).eval()
+    vae = train_vae(ConvVAE(latent_dim=args.latent_dim), base, args.train_batches)
     n_states = buffer.valid_slots().size
+    b, e = np.unravel_index(buffer.valid_slots(), buffer.ep_length.shape)
 
-    ours, naive = [], []
+    precisions = ("float32", "bfloat16")
+    times: dict[str, list[float]] = {p: [] for p in precisions + ("naive",)}
+    log_q: dict[str, np.ndarray] = {}
     for _ in range(args.repeats):
+        for precision in precisions:
+            buffer.log_prob_precision = precision
+            t = time.perf_counter()
+            stats = buffer.refresh(vae)
+            times[precision].append(time.perf_counter() - t)
+            log_q[precision] = buffer.log_density[b, e].copy()
         t = time.perf_counter()
-        stats = buffer.refresh(vae)
-        ours.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        log_q_naive, z_naive = naive_refresh(buffer, vae, args.n_samples)
-        naive.append(time.perf_counter() - t)
-    t_ours, t_naive = min(ours), min(naive)
+        log_q["naive"], z_naive = naive_refresh(buffer, vae, args.n_samples)
+        times["naive"].append(time.perf_counter() - t)
+    best = {k: min(v) for k, v in times.items()}
 
     # Same quantities: latents equal to float32 rounding, log q equal up to the Monte-Carlo noise.
-    b, e = np.unravel_index(buffer.valid_slots(), buffer.ep_length.shape)
     z_err = float(np.abs(buffer.next_observations["observation"][b, e] - z_naive).max())
-    lq_ours = buffer.log_density[b, e]
-    lq_gap = float(abs(lq_ours.mean() - log_q_naive.mean()))
-    lq_spread = float(np.std(lq_ours - log_q_naive))
+    noise = float(np.std(log_q["float32"] - log_q["naive"]))
+    # The bfloat16 decoder's own error: the same latents (eps) through both precisions.
+    x = buffer.density_inputs(b[:1000], e[:1000])
+    eps = th.randn(args.n_samples, len(x), args.latent_dim, generator=th.Generator().manual_seed(1))
+    lq32 = vae.log_prob(x, n_samples=args.n_samples, eps=eps)
+    lq16 = vae.log_prob(x, n_samples=args.n_samples, eps=eps, precision="bfloat16")
+    bf_err = (lq16 - lq32).double()
 
-    speedup = t_naive / t_ours
     scale = 1e5 / n_states
+    rows = [
+        ("ours, `log_prob_precision=\"float32\"`", best["float32"]),
+        ("ours, `log_prob_precision=\"bfloat16\"`", best["bfloat16"]),
+        ("naive: 2019 loop (float64, chunks of 512, loop over N)", best["naive"]),
+    ]
     lines = [
         f"# Refresh of a latent frame buffer: {n_states:,} states (encode + IWAE N = {args.n_samples}), ConvVAE latent {args.latent_dim}",
         "",
         f"Command: `python benchmarks/bench_refresh.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, torch threads {args.threads}, "
-        f"torch {th.__version__}, Python {platform.python_version()} (CPU; a background training job shared the cores).",
+        f"torch {th.__version__}, Python {platform.python_version()}, native bfloat16: {native_bfloat16('cpu')} (CPU).",
         "",
         f"Fill: {args.real_frames} rendered VisualDoor frames repeated with +-8 grey-level noise, episodes of {EP_LEN} steps "
-        f"({fill_s:.1f} s). Best of {args.repeats} runs each.",
+        f"({fill_s:.1f} s). VAE trained for {args.train_batches} batches of 64 on the rendered frames. "
+        f"Best of {args.repeats} runs each, interleaved.",
         "",
-        "| | seconds | states/s | extrapolated to 1e5 states, s |",
-        "|---|---:|---:|---:|",
-        f"| ours: `SkewFitReplayBuffer.refresh` (float32, unique frames, N latents in one decoder call) | {t_ours:.2f} | {n_states / t_ours:,.0f} | {t_ours * scale:.0f} |",
-        f"| naive: 2019 loop (float64, chunks of 512, loop over N) | {t_naive:.2f} | {n_states / t_naive:,.0f} | {t_naive * scale:.0f} |",
+        "| | seconds | states/s | extrapolated to 1e5 states, s | speed-up vs naive |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, t in rows:
+        lines.append(f"| {name} | {t:.2f} | {n_states / t:,.0f} | {t * scale:.0f} | {best['naive'] / t:.1f}x |")
+    lines += [
         "",
-        f"Speed-up: **{speedup:.1f}x** (frames encoded by ours: {int(stats['n_frames_encoded']):,} for {n_states:,} states; "
-        f"naive encodes 3 per state).",
-        f"Check: max |z_ours - z_naive| = {z_err:.2e}; mean log q ours {lq_ours.mean():.1f} vs naive {log_q_naive.mean():.1f} "
-        f"(gap {lq_gap:.2f}, std of the per-state difference {lq_spread:.2f}: Monte-Carlo noise).",
+        f"Frames encoded by ours: {int(stats['n_frames_encoded']):,} for {n_states:,} states (naive encodes 3 per state).",
+        f"Checks: max |z_ours - z_naive| = {z_err:.2e}; mean log q float32 {log_q['float32'].mean():.1f}, "
+        f"bfloat16 {log_q['bfloat16'].mean():.1f}, naive {log_q['naive'].mean():.1f}; "
+        f"std of the per-state difference float32 - naive {noise:.2f} nats (the Monte-Carlo noise of N = {args.n_samples}); "
+        f"bfloat16 - float32 with the same latents: mean {bf_err.mean().item():+.3f}, std {bf_err.std().item():.3f}, "
+        f"max |.| {bf_err.abs().max().item():.3f} nats over {len(x):,} states.",
         "",
     ]
     text = "\n".join(lines)

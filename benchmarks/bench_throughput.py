@@ -52,7 +52,8 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
         fractions = dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, alpha=0.0)
     model = SAC(
         "MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(latent=True, prior_goal_fraction=0.0, n_importance_samples=4, **fractions),
+        replay_buffer_kwargs=dict(latent=True, prior_goal_fraction=0.0, n_importance_samples=4,
+                                  log_prob_precision="auto", **fractions),
         buffer_size=max(steps, 1000), batch_size=128, gradient_steps=1, learning_starts=learning_starts,
         learning_rate=1e-3, tau=0.001, policy_kwargs=dict(net_arch=[400, 300]), seed=seed, device="cpu",
     )
@@ -98,7 +99,7 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `python benchmarks/bench_throughput.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, torch threads 1, "
-        f"torch {th.__version__}, Python {platform.python_version()} (CPU; a background training job shared the cores).",
+        f"torch {th.__version__}, Python {platform.python_version()} (CPU).",
         "",
         f"SAC [400, 300], batch 128, 1 gradient step, learning_starts {args.learning_starts}; ConvVAE latent 16; one env.",
         "",

@@ -58,6 +58,7 @@ from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
 from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
+from sb3_skewfit.vae import LOG_PROB_PRECISIONS
 from sb3_skewfit.skew import (
     SIRSampler,
     check_alpha,
@@ -188,6 +189,11 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         exploration goal distribution, Alg. 2 l. 14); 0 by default
     :param n_importance_samples: N of the App. C.1 density estimate used by :meth:`refresh`
     :param density_estimator: ``"iwae"`` (App. C.1) or ``"elbo"`` (the 2019 code's mean of log-weights)
+    :param log_prob_precision: decoder dtype of the density estimate, passed to the model's
+        ``log_prob(precision=...)``: ``"float32"`` (default), ``"bfloat16"``, or ``"auto"``
+        (bfloat16 where the device runs it natively; :func:`~sb3_skewfit.vae.resolve_precision`).
+        bfloat16 is about 3x faster on CPUs with AMX / AVX-512 BF16 at a per-state error far below
+        the Monte-Carlo noise of the N-sample estimate (benchmarks/RESULTS.md)
     :param refresh_chunk_size: states per density-model call in :meth:`refresh`
     :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
     :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
@@ -238,6 +244,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         prior_goal_fraction: float = 0.0,
         n_importance_samples: int = 10,
         density_estimator: str = "iwae",
+        log_prob_precision: str = "float32",
         refresh_chunk_size: int = 4096,
         prior_pool_size: int = 10_000,
         max_weight_ratio: float | None = None,
@@ -270,6 +277,8 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             raise ValueError(f"n_importance_samples must be an integer >= 1, got {n_importance_samples!r}")
         if density_estimator not in ("iwae", "elbo"):
             raise ValueError(f"density_estimator must be 'iwae' or 'elbo', got {density_estimator!r}")
+        if log_prob_precision not in LOG_PROB_PRECISIONS:
+            raise ValueError(f"log_prob_precision must be one of {LOG_PROB_PRECISIONS}, got {log_prob_precision!r}")
         if int(refresh_chunk_size) < 1:
             raise ValueError(f"refresh_chunk_size must be >= 1, got {refresh_chunk_size!r}")
         if not isinstance(observation_space, spaces.Dict) or "achieved_goal" not in observation_space.spaces:
@@ -301,6 +310,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.n_importance_samples = int(n_importance_samples)
         self.latent_dim = int(observation_space.spaces["observation"].shape[0]) if self.latent else None
         self.density_estimator = density_estimator
+        self.log_prob_precision = log_prob_precision
         self.refresh_chunk_size = int(refresh_chunk_size)
         self.prior_pool_size = int(prior_pool_size)
         if seed is None:
@@ -610,7 +620,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         step = self.refresh_chunk_size
         for start in range(0, b_idx.size, step):
             data = self.density_inputs(b_idx[start : start + step], e_idx[start : start + step])
-            lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator)
+            precision = getattr(self, "log_prob_precision", "float32")  # buffers pickled before the option
+            kwargs = {} if precision == "float32" else {"precision": precision}
+            lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator, **kwargs)
             out[start : start + step] = lq.detach().cpu().numpy() if isinstance(lq, th.Tensor) else np.asarray(lq)
         return out
 

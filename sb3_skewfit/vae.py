@@ -20,6 +20,7 @@ with ``torch.load(weights_only=True)``.
 from __future__ import annotations
 
 import abc
+import copy
 import math
 import os
 import re
@@ -37,6 +38,8 @@ ArrayLike = Union[np.ndarray, torch.Tensor]
 CHECKPOINT_FORMAT = "sb3_skewfit.vae/1"
 #: Estimators accepted by :meth:`VAE.log_prob`.
 LOG_PROB_ESTIMATORS = ("iwae", "elbo")
+#: Decoder precisions accepted by :meth:`VAE.log_prob` (see :func:`resolve_precision`).
+LOG_PROB_PRECISIONS = ("float32", "bfloat16", "auto")
 
 _LOG_2PI = math.log(2.0 * math.pi)
 # Every concrete VAE class by name, so a checkpoint can name the class to rebuild.
@@ -56,6 +59,39 @@ def as_tensor(x: ArrayLike, device: torch.device | str | None = None,
     if isinstance(x, torch.Tensor):
         return x.to(device=device, dtype=dtype)
     return torch.as_tensor(np.asarray(x), dtype=dtype, device=device)
+
+
+def native_bfloat16(device: torch.device | str) -> bool:
+    """
+    Whether ``device`` runs bfloat16 convolutions natively (and so faster than float32).
+
+    CUDA: ``torch.cuda.is_bf16_supported()``. CPU: oneDNN's check for AVX-512 BF16 or AMX (on
+    other CPUs bfloat16 is emulated and slower than float32). Anything else: False.
+    """
+    device = torch.device(device)
+    try:
+        if device.type == "cuda":
+            return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
+        if device.type == "cpu":
+            return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):  # private oneDNN check missing in this torch build
+        return False
+    return False
+
+
+def resolve_precision(precision: str, device: torch.device | str) -> torch.dtype:
+    """
+    The decoder dtype of :meth:`VAE.log_prob` for a precision name.
+
+    :param precision: ``"float32"``; ``"bfloat16"``; or ``"auto"``: bfloat16 where the device
+        runs it natively (:func:`native_bfloat16`), float32 elsewhere
+    :param device: the model's device
+    """
+    if precision not in LOG_PROB_PRECISIONS:
+        raise ValueError(f"precision must be one of {LOG_PROB_PRECISIONS}, got {precision!r}")
+    if precision == "auto":
+        return torch.bfloat16 if native_bfloat16(device) else torch.float32
+    return torch.float32 if precision == "float32" else torch.bfloat16
 
 
 def _check_int(name: str, value: Any, minimum: int) -> int:
@@ -290,7 +326,7 @@ class VAE(nn.Module, abc.ABC):
 
     def log_prob(self, x: ArrayLike, n_samples: int = 10, estimator: str = "iwae",
                  chunk_size: int | None = None, *, eps: torch.Tensor | None = None,
-                 generator: torch.Generator | None = None) -> torch.Tensor:
+                 generator: torch.Generator | None = None, precision: str = "float32") -> torch.Tensor:
         """
         Estimated log density log q_phi^G(x) (App. C.1).
 
@@ -303,7 +339,9 @@ class VAE(nn.Module, abc.ABC):
 
         p(x|z) is the full Gaussian density including its normalisation constant, so the result
         is a real log density in the data space (see the subclass for what that space is). The N
-        latents of a chunk go through the decoder in one call. Runs without gradients, float32.
+        latents of a chunk go through the decoder in one call. Runs without gradients. The
+        encoder, the latents and every sum are float32; ``precision`` sets only the decoder pass,
+        which is where the time goes (N decoded images per input).
 
         :param x: a batch in the data space, B samples
         :param n_samples: N, the number of latents per sample (App. C.1 uses 10)
@@ -314,13 +352,18 @@ class VAE(nn.Module, abc.ABC):
         :param eps: optional standard normal noise of shape (n_samples, B, latent_dim):
             z_i = mu + std * eps[i]; for reproducible estimates
         :param generator: random generator on the model's device, used when ``eps`` is None
+        :param precision: decoder dtype: ``"float32"`` (default), ``"bfloat16"`` (a bfloat16 copy
+            of the decoder; the decoded images are cast back to float32 before the squared
+            errors), or ``"auto"`` (bfloat16 where the device runs it natively, see
+            :func:`resolve_precision`). benchmarks/RESULTS.md measures speed and error.
         :return: shape (B,), float32, on the model's device
         """
         n_samples = _check_int("n_samples", n_samples, 1)
+        squared_error = self._squared_error_fn(resolve_precision(precision, self.device))
         if estimator not in LOG_PROB_ESTIMATORS:
             raise ValueError(f"estimator must be one of {LOG_PROB_ESTIMATORS}, got {estimator!r}")
         if chunk_size is None:
-            # On CPU smaller decoder batches stay in cache (ConvVAE: 1.5x faster at 64 than 256).
+            # On CPU smaller decoder batches stay in cache (ConvVAE: 2x faster at 32 than 256).
             on_cpu = self.device.type == "cpu"
             chunk_size = getattr(self, "cpu_chunk_size", None) if on_cpu else None
             chunk_size = self.default_chunk_size if chunk_size is None else chunk_size
@@ -341,7 +384,7 @@ class VAE(nn.Module, abc.ABC):
                                             device=self.device, generator=generator)
                 else:
                     chunk_eps = as_tensor(eps[:, start:stop], device=self.device)
-                log_w = self._log_weights(x_norm, chunk_eps)
+                log_w = self._log_weights(x_norm, chunk_eps, squared_error)
                 if estimator == "iwae":
                     out.append(torch.logsumexp(log_w, dim=0) - math.log(n_samples))
                 else:
@@ -350,7 +393,31 @@ class VAE(nn.Module, abc.ABC):
             return torch.zeros(0, device=self.device)
         return torch.cat(out) + self.log_det_jacobian
 
-    def _log_weights(self, x_norm: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
+    def _decoder_in(self, dtype: torch.dtype):
+        """A function z (float32) -> decoder mean (float32) that runs the decoder in ``dtype``."""
+        if dtype == torch.float32:
+            return self.decode
+        # A fresh copy per call: the copy is small and can never hold stale weights.
+        low = copy.deepcopy(self).to(dtype)
+        low.requires_grad_(False)
+        return lambda z: low.decode(z.to(dtype)).float()
+
+    def _squared_error_fn(self, dtype: torch.dtype):
+        """
+        A function (z, x_norm) -> sum_d (decoder_mean(z)_d - x_d)^2, for the N latents of each
+        input: z has shape (N * B, latent_dim), x_norm (B, ...), the result (N, B), float32.
+        Subclasses may compute it without materialising the decoded images in the data layout.
+        """
+        decode = self._decoder_in(dtype)
+
+        def squared_error(z: torch.Tensor, x_norm: torch.Tensor) -> torch.Tensor:
+            # In place: the decoder output is a fresh tensor, and one fewer N x B temporary.
+            sq = decode(z).unflatten(0, (-1, len(x_norm))).sub_(x_norm.unsqueeze(0)).square_()
+            return sq.sum(dim=tuple(range(2, sq.ndim)))
+
+        return squared_error
+
+    def _log_weights(self, x_norm: torch.Tensor, eps: torch.Tensor, squared_error=None) -> torch.Tensor:
         """log p(z_i) + log p(x|z_i) - log q(z_i|x) in the internal space, shape (N, B)."""
         n_samples, batch = eps.shape[:2]
         mu, logvar = self._encode(x_norm)
@@ -358,13 +425,12 @@ class VAE(nn.Module, abc.ABC):
         # With z = mu + std * eps, log q(z|x) = sum(-eps^2 / 2 - logvar / 2) - L/2 log 2pi; the
         # 2pi terms of log p(z) and log q(z|x) cancel.
         log_prior_ratio = 0.5 * (eps.pow(2) + logvar - z.pow(2)).sum(dim=-1)
-        mean = self.decode(z.reshape(n_samples * batch, self.latent_dim))
-        # In place: the decoder output is a fresh tensor, and one fewer N x B image temporary.
-        sq_err = mean.reshape(n_samples, batch, -1).sub_(x_norm.reshape(1, batch, -1)).square_()
-        dim = sq_err.shape[-1]
+        if squared_error is None:
+            squared_error = self._squared_error_fn(torch.float32)
+        sq_err = squared_error(z.reshape(n_samples * batch, self.latent_dim), x_norm)
+        dim = math.prod(x_norm.shape[1:])
         log_std = self.decoder_log_std
-        log_px_z = (-0.5 * math.exp(-2.0 * log_std) * sq_err.sum(dim=-1)
-                    - dim * (log_std + 0.5 * _LOG_2PI))
+        log_px_z = -0.5 * math.exp(-2.0 * log_std) * sq_err - dim * (log_std + 0.5 * _LOG_2PI)
         return log_prior_ratio + log_px_z
 
 
@@ -549,7 +615,7 @@ class ConvVAE(VAE):
     """
 
     default_chunk_size = 256  # 10 x 256 decoded images of 48x48x3 floats: about 70 MB per call
-    cpu_chunk_size = 64  # log_prob on CPU (benchmarks/RESULTS.md)
+    cpu_chunk_size = 32  # log_prob on CPU: smaller decoder batches stay in cache (benchmarks/RESULTS.md)
 
     def __init__(
         self,
@@ -640,6 +706,24 @@ class ConvVAE(VAE):
         """
         return self.decoder(z)
 
+    def _squared_error_fn(self, dtype: torch.dtype):
+        # The decoder mean is compared with the image without being laid out as one: the last
+        # deconvolution runs as its sub-pixel convolution (_SubPixelDecoder), whose output is
+        # matched against a strided view of the input. Same sums up to float rounding.
+        net = _SubPixelDecoder(self, dtype)
+        s, (h, w, c) = net.stride, self.image_shape
+
+        def squared_error(z: torch.Tensor, x_norm: torch.Tensor) -> torch.Tensor:
+            y = net(z)  # (N * B, h / s, w / s, s, s, c) in ``dtype``
+            # The B inputs in the decoder's layout, made contiguous once (a strided operand
+            # makes the N x B subtraction 3x slower).
+            x = x_norm.permute(0, 2, 3, 1).reshape(-1, h // s, s, w // s, s, c).permute(0, 1, 3, 2, 4, 5)
+            x = x.reshape(1, len(x_norm), -1)
+            diff = torch.sub(y.reshape(-1, len(x_norm), x.shape[-1]), x)  # float32 result
+            return diff.square_().sum(dim=-1)
+
+        return squared_error
+
     def _recon_loss(self, x_norm: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
         # Identity-variance Gaussian decoder -> MSE (App. C.5), mean over pixels as in the 2019
         # code, which sets the balance with beta.
@@ -658,6 +742,49 @@ class ConvVAE(VAE):
         :return: uint8 tensor (n, 48, 48, 3)
         """
         return super().sample(n, noise=noise, generator=generator)
+
+
+class _SubPixelDecoder(nn.Module):
+    """
+    A no-gradient copy of a :class:`ConvVAE` decoder, in ``dtype`` and channels-last, whose last
+    transposed convolution (kernel k = 6, stride s = 3) runs as the equivalent sub-pixel
+    convolution: a 2 x 2 convolution to s * s * 3 channels over the padded input.
+
+    Output position s * j + r of a stride-s transposed convolution sums input j - m with kernel
+    tap s * m + r (m = 0 .. ceil(k / s) - 1), so each phase r is an ordinary convolution with
+    the taps of that phase, flipped. oneDNN runs it several times faster than the transposed
+    convolution, whose 3 output channels it handles poorly (benchmarks/RESULTS.md).
+
+    ``forward`` returns shape (B, H / s, W / s, s, s, C): output pixel (s * j + rh, s * i + rw, c)
+    is at [b, j, i, rh, rw, c].
+    """
+
+    def __init__(self, vae: "ConvVAE", dtype: torch.dtype):
+        super().__init__()
+        body, last = list(vae.decoder)[:-1], vae.decoder[-1]
+        k, s = last.kernel_size[0], last.stride[0]
+        height = vae.image_shape[0]
+        taps = -(-k // s)
+        if not isinstance(last, nn.ConvTranspose2d) or last.padding != (0, 0) or height % s or height != s * (
+                (height - k) // s + taps):
+            raise ValueError("_SubPixelDecoder needs a last ConvTranspose2d without padding whose output fills s x s blocks")
+        self.body = copy.deepcopy(nn.Sequential(*body)).to(dtype).to(memory_format=torch.channels_last)
+        c_in, c_out = last.in_channels, last.out_channels
+        w = last.weight.detach().new_zeros(c_in, c_out, s * taps, s * taps)
+        w[:, :, :k, :k] = last.weight.detach()
+        # (c_in, c_out, m_h, r_h, m_w, r_w) -> flip the taps -> (r_h, r_w, c_out, c_in, m_h, m_w)
+        w = w.reshape(c_in, c_out, taps, s, taps, s).flip(2).flip(4).permute(3, 5, 1, 0, 2, 4)
+        self.conv = nn.Conv2d(c_in, s * s * c_out, taps, padding=taps - 1)
+        self.conv.weight.data = w.reshape(s * s * c_out, c_in, taps, taps).contiguous()
+        self.conv.bias.data = last.bias.detach().repeat(s * s)
+        self.conv.to(dtype).to(memory_format=torch.channels_last)
+        self.requires_grad_(False)
+        self.dtype, self.stride, self.channels = dtype, s, c_out
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        y = self.conv(self.body(z.to(self.dtype)))  # (B, s * s * C, H / s, W / s)
+        s = self.stride
+        return y.permute(0, 2, 3, 1).reshape(*y.shape[:1], y.shape[2], y.shape[3], s, s, self.channels)
 
 
 def build_vae(class_name: str, config: dict[str, Any]) -> VAE:

@@ -168,6 +168,35 @@ def test_refresh_reencodes_all_frames_and_rewards_follow_current_latents():
     assert nearest_distance(z_goal[128:384], current).max() < 1e-5  # future and p_skewed goals
 
 
+def test_refresh_precision_reaches_the_vae_and_stays_close():
+    """log_prob_precision is passed to the VAE; bfloat16 log q stays within the Monte-Carlo noise."""
+    venv = make_latent_env(n_envs=1)
+    buffers = {p: make_buffer(venv, alpha=-1.0, n_importance_samples=4, log_prob_precision=p, seed=0)
+               for p in ("float32", "bfloat16")}
+    rng = np.random.default_rng(0)
+    obs = venv.reset()
+    for _ in range(EP_LEN + 5):
+        actions = rng.uniform(-1, 1, size=(1, 3)).astype(np.float32)
+        next_obs, rewards, dones, infos = venv.step(actions)
+        stored = {k: (infos[0]["terminal_observation"][k][None] if dones[0] else v) for k, v in next_obs.items()}
+        for b in buffers.values():
+            b.add(obs, stored, actions, rewards, dones, infos)
+        obs = next_obs
+    seen = []
+    original = venv.vae.log_prob
+    venv.vae.log_prob = lambda *a, **kw: seen.append(kw.get("precision", "float32")) or original(*a, **kw)
+    log_q = {}
+    for precision, b in buffers.items():
+        th.manual_seed(1)  # the same latents for both
+        b.refresh(venv.vae)
+        log_q[precision] = b.log_density[b.ep_length > 0]
+    assert seen[0] == "float32" and seen[-1] == "bfloat16"
+    assert np.isfinite(log_q["bfloat16"]).all() and not np.array_equal(log_q["bfloat16"], log_q["float32"])
+    assert np.abs(log_q["bfloat16"] - log_q["float32"]).mean() < 0.5
+    with pytest.raises(ValueError, match=r"log_prob_precision must be one of \('float32', 'bfloat16', 'auto'\)"):
+        make_buffer(venv, log_prob_precision="half")
+
+
 def test_hazan_reward_adds_minus_log_density():
     venv = make_latent_env(n_envs=1)
     kwargs = dict(rollout_goal_fraction=1.0, future_goal_fraction=0.0, skewed_goal_fraction=0.0, alpha=0.0,
@@ -346,6 +375,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
             assert wrapper["source"] == source
             assert kwargs[f"{source}_goal_fraction"] == 0.5 and kwargs["future_goal_fraction"] == 0.3
             assert kwargs.get("hazan_lambda", 0.0) == (table["hazan"] if variant == "#hazan" else 0.0)
+            assert kwargs["log_prob_precision"] == "auto"
             if "cpu" in variant:
                 assert entry["batch_size"] < 1024 and entry["n_timesteps"] <= 10_000
             else:  # Table 2, C.3

@@ -205,6 +205,54 @@ def test_vectorised_log_prob_matches_loop(kind, estimator):
     torch.testing.assert_close(actual, expected, rtol=1e-5, atol=1e-5)
 
 
+def test_subpixel_decoder_is_the_deconvolution():
+    """The sub-pixel form of the last deconvolution gives the decoder's images exactly."""
+    model = ConvVAE(latent_dim=5)
+    with torch.no_grad():
+        model.decoder[-1].bias.uniform_(-0.5, 0.5)  # distinct per-channel biases
+        z = torch.randn(7, 5)
+        blocks = vae_module._SubPixelDecoder(model, torch.float32)(z)  # (B, 16, 16, 3, 3, 3)
+        images = blocks.permute(0, 1, 3, 2, 4, 5).reshape(7, 48, 48, 3).permute(0, 3, 1, 2)
+        torch.testing.assert_close(images, model.decode(z), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize("layout", ["uint8_hwc", "float_chw"])
+def test_bfloat16_log_prob_close_to_float32(layout):
+    """precision="bfloat16" changes the estimate far less than its Monte-Carlo noise."""
+    model = ConvVAE(latent_dim=6)
+    images = random_images(40)
+    x = images if layout == "uint8_hwc" else torch.as_tensor(images).permute(0, 3, 1, 2).float().contiguous() / 255.0
+    eps = torch.randn(10, 40, 6)
+    exact = model.log_prob(x, eps=eps)
+    low = model.log_prob(x, eps=eps, precision="bfloat16")
+    other_draw = model.log_prob(x)
+    assert low.dtype == torch.float32 and torch.isfinite(low).all()
+    # What SIR sees is the spread of log q over states: the error's spread must be far below
+    # the Monte-Carlo noise's (a shift common to all states cancels in the normalised weights).
+    error = low - exact
+    noise = (other_draw - exact).std()
+    assert error.abs().max() < 1.0 and error.std() < 0.1 * noise
+    assert not torch.equal(low, exact)  # the decoder really ran in bfloat16
+    mlp = MlpVAE(3, latent_dim=2, hidden_sizes=(16,))
+    pts = torch.rand(20, 3)
+    eps = torch.randn(10, 20, 2)
+    torch.testing.assert_close(mlp.log_prob(pts, eps=eps, precision="bfloat16"), mlp.log_prob(pts, eps=eps),
+                               rtol=0.0, atol=0.5)
+
+
+def test_precision_names(monkeypatch):
+    assert isinstance(vae_module.native_bfloat16("cpu"), bool)
+    assert vae_module.native_bfloat16("meta") is False
+    assert vae_module.resolve_precision("float32", "cpu") == torch.float32
+    assert vae_module.resolve_precision("bfloat16", "cpu") == torch.bfloat16
+    monkeypatch.setattr(vae_module, "native_bfloat16", lambda device: False)
+    assert vae_module.resolve_precision("auto", "cpu") == torch.float32
+    monkeypatch.setattr(vae_module, "native_bfloat16", lambda device: True)
+    assert vae_module.resolve_precision("auto", "cpu") == torch.bfloat16
+    with pytest.raises(ValueError, match=r"precision must be one of \('float32', 'bfloat16', 'auto'\), got 'fp16'"):
+        MlpVAE(2).log_prob(np.zeros((1, 2), dtype=np.float32), precision="fp16")
+
+
 def test_log_prob_chunks_and_generator():
     model = MlpVAE(2, input_low=-10, input_high=10)
     x = np.random.uniform(-10, 10, size=(10, 2)).astype(np.float32)
