@@ -303,6 +303,11 @@ class VAETrainingCallback(BaseCallback):
         wrapper = find_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
         if wrapper is not None:
             wrapper.attach(self.buffer, self.exploration_goal_source)
+            # learn() reset the env before this callback started: the episodes in progress get
+            # exploration goals too (Alg. 2 l. 5-6 from the first episode on).
+            obs = wrapper.restart_goals()
+            if obs is not None:
+                self._set_last_obs(obs)
         elif self.exploration_goal_source not in (None, "env") and self.verbose:
             print("VAETrainingCallback: no ExplorationGoalVecEnv in the training env; episodes keep the env's goals")
 
@@ -332,7 +337,10 @@ class VAETrainingCallback(BaseCallback):
     def _reencode_current_observation(self, env: LatentGoalVecEnv) -> None:
         # The next transition starts from the model's last observation: encode it (and the
         # episode goals) with the new VAE, as the refresh did for every stored frame.
-        obs = env.reencode()
+        self._set_last_obs(env.reencode())
+
+    def _set_last_obs(self, obs: dict[str, np.ndarray]) -> None:
+        """Make ``obs`` (from the exploration wrapper) the observation the next step starts from."""
         vec_normalize = self.model.get_vec_normalize_env()
         if vec_normalize is not None:
             self.model._last_original_obs = obs

@@ -47,12 +47,33 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         self.sampler = sampler
         self.goals: np.ndarray | None = None  # current exploration goal per env; None = env's own
         self.n_exploration_goals = 0
+        self.steps_since_reset = 0  # env steps since the last reset() (all envs step together)
+        self._obs: dict[str, np.ndarray] | None = None  # the last observation returned
 
     def attach(self, sampler: GoalSampler, source: str | None = None) -> None:
         """Start drawing exploration goals from ``sampler`` (from the next episode start on)."""
         self.sampler = sampler
         if source is not None:
             self.source = check_goal_source(source)
+
+    def restart_goals(self) -> dict[str, np.ndarray] | None:
+        """Give the episodes that have just started (no step since :meth:`reset`) exploration
+        goals, for a sampler attached after the reset (SB3's ``learn`` resets before the
+        callbacks start). Later in an episode its goal is kept.
+
+        :return: the current observation with the new goals, or None if nothing changed
+        """
+        if self.steps_since_reset or self._obs is None:
+            return None
+        new_goals = self._draw(self.num_envs)
+        if new_goals is None:
+            return None
+        obs = {k: np.array(v) for k, v in self._obs.items()}
+        self.goals = new_goals.astype(obs["desired_goal"].dtype).reshape(obs["desired_goal"].shape)
+        self.n_exploration_goals += self.num_envs
+        obs["desired_goal"] = self.goals.copy()
+        self._obs = obs
+        return {k: v.copy() for k, v in obs.items()}
 
     def _draw(self, n: int) -> np.ndarray | None:
         if self.sampler is None or self.source == "env":
@@ -90,12 +111,16 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
             for info in infos:
                 info["exploration_goal"] = self.sampler is not None and self.source != "env"
         self._start_episodes(obs, np.flatnonzero(dones))
+        self.steps_since_reset += 1
+        self._obs = obs
         return obs, rewards, dones, infos
 
     def reset(self):
         obs = self.venv.reset()
         self.goals = None
         self._start_episodes(obs, np.arange(self.num_envs))
+        self.steps_since_reset = 0
+        self._obs = obs
         return obs
 
     def step_wait(self):

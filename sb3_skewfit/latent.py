@@ -166,6 +166,23 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         self.goals = z[n:].copy()
         return self._latent_obs(z[:n])
 
+    def restart_goals(self) -> dict[str, np.ndarray] | None:
+        """Exploration goals (and their frames) for the episodes that have just started, when
+        the sampler is attached after :meth:`reset` (see the base class).
+
+        :return: the current observation with the new goals, or None if nothing changed
+        """
+        if self.steps_since_reset or self.frames is None or self.goals is None:
+            return None
+        drawn = self._draw_goal_states(self.num_envs)
+        if drawn is None:
+            return None
+        z, frames = drawn
+        self.goals[:] = z
+        self.goal_frames[:] = frames
+        self.n_exploration_goals += self.num_envs
+        return self._latent_obs(self.encode(self.frames))
+
     def _latent_obs(self, z_obs: np.ndarray) -> dict[str, np.ndarray]:
         assert self.goals is not None
         return {"observation": z_obs, "achieved_goal": z_obs.copy(), "desired_goal": self.goals.copy()}
@@ -215,6 +232,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         self._next_goals = drawn
         obs = self._latent_obs(z_obs)
         self._start_episodes(obs, np.arange(n))
+        self.steps_since_reset = 0
         return obs
 
     def step_wait(self):
@@ -251,4 +269,4 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
             info[FRAMES_INFO_KEY] = {"obs": self.frames[i], "next": stored_next[i], "goal": self.goal_frames[i].copy()}
         self.frames = next_frames
         obs = self._latent_obs(z_next)
-        return self._finish_step(obs, rewards, dones, infos)
+        return self._finish_step(obs, rewards, dones, infos)  # counts the step

@@ -83,6 +83,20 @@ def test_exploration_goals_replace_env_goals_and_rewards():
     assert seen_done and venv.n_exploration_goals >= 4
 
 
+def test_restart_goals_only_at_episode_start():
+    venv = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=2, seed=0), source="skewed")
+    obs = venv.reset()
+    assert venv.restart_goals() is None  # no sampler yet
+    venv.attach(_FixedGoals([5.0, 5.0]))
+    restarted = venv.restart_goals()  # a sampler attached right after reset (as in learn())
+    np.testing.assert_allclose(restarted["desired_goal"], [[5.0, 5.0]] * 2)
+    np.testing.assert_array_equal(restarted["observation"], obs["observation"])
+    obs, rewards, _, _ = venv.step(np.zeros((2, 2), dtype=np.float32))
+    np.testing.assert_allclose(rewards, -np.linalg.norm(obs["achieved_goal"] - 5.0, axis=-1), rtol=1e-5)
+    venv.attach(_FixedGoals([1.0, 1.0]))
+    assert venv.restart_goals() is None and venv.n_exploration_goals == 2  # mid-episode: kept
+
+
 def test_bad_exploration_source():
     with pytest.raises(ValueError, match="exploration goal source"):
         ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=1), source="uniform")

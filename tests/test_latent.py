@@ -251,6 +251,74 @@ def test_exploration_goals_are_latents_of_stored_frames_or_prior():
     assert_latents_equal(fresh["observation"], prior_env.encode(prior_env.frames))
 
 
+@pytest.mark.parametrize("source", ["skewed", "prior"])
+def test_first_episode_gets_an_exploration_goal(source):
+    """learn() resets before the callback attaches the buffer: the first episode's goal is still
+    an exploration goal (the prior while the buffer is empty), not the env's goal image."""
+    venv = make_latent_env(n_envs=2, latent_dim=4, source=source)
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+                learning_starts=1000, buffer_size=500, policy_kwargs=dict(net_arch=[8]), seed=0)
+    env_goal_images = np.stack(venv.venv.get_attr("goal_image"))
+    model.learn(10, callback=tiny_callback())
+    assert venv.n_exploration_goals == 2 and venv.steps_since_reset == 5
+    np.testing.assert_array_equal(venv.goal_frames, venv.decode(venv.goals))  # decoded z ~ N(0, I)
+    assert not np.array_equal(venv.goal_frames, env_goal_images)
+    stored = model.replay_buffer.frames.get("desired_goal", np.zeros(2, dtype=int), np.arange(2))
+    np.testing.assert_array_equal(stored, venv.goal_frames)  # the transitions were collected with them
+    assert_latents_equal(model._last_obs["desired_goal"], venv.goals)
+    # Later in an episode nothing is swapped.
+    assert venv.restart_goals() is None
+
+
+@pytest.mark.parametrize("wrapping", ["subproc", "vecnormalize"])
+def test_latent_mode_under_subproc_and_vecnormalize(wrapping):
+    """Frames from SubprocVecEnv workers (forkserver) reach the buffer; under VecNormalize the
+    buffer keeps raw latents (rewards from them) and the policy sees normalised ones."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
+
+    if wrapping == "subproc":
+        # "module:id": a forkserver worker imports the registration itself (the CLI's workers
+        # get it from the preloaded __main__, sb3_skewfit.cli).
+        images = make_vec_env(f"sb3_skewfit.envs:{ENV_ID}", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
+                              vec_env_kwargs=dict(start_method="forkserver"))
+    else:
+        images = make_vec_env(ENV_ID, n_envs=1, seed=0)
+    latent_env = LatentGoalVecEnv(images, latent_dim=4, source="skewed", seed=0)
+    env = VecNormalize(latent_env, norm_reward=False) if wrapping == "vecnormalize" else latent_env
+    n_envs = env.num_envs
+    callback = VAETrainingCallback(schedule=[{"until": None, "every": 100, "batches": 2}], batch_size=16,
+                                   start_step=EP_LEN * n_envs, model_class="conv")
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+                learning_starts=EP_LEN * n_envs + 20, batch_size=32, buffer_size=2000,
+                policy_kwargs=dict(net_arch=[16, 16]), seed=0)
+    try:
+        model.learn(EP_LEN * n_envs + 120, callback=callback)
+        buffer = model.replay_buffer
+        assert buffer.n_refreshes >= 2 and latent_env.n_exploration_goals >= 2 * n_envs
+        stored, enc = stored_latents_and_encodings(buffer, latent_env.vae)
+        for key in stored:
+            assert_latents_equal(stored[key], enc[key], err_msg=key)  # raw latents of the worker frames
+        raw = buffer.sample(256)
+        z_next, z_goal = raw.next_observations["achieved_goal"].numpy(), raw.observations["desired_goal"].numpy()
+        np.testing.assert_allclose(raw.rewards.numpy().ravel(), -np.linalg.norm(z_next - z_goal, axis=1),
+                                   rtol=1e-5, atol=1e-6)
+        if wrapping == "vecnormalize":
+            rng_state = buffer.rng.bit_generator.state  # p_skewed draws use the buffer's own generator
+            np.random.seed(0)
+            seen = buffer.sample(64, env=env).observations
+            np.random.seed(0)
+            buffer.rng.bit_generator.state = rng_state
+            raw = {k: v.numpy() for k, v in buffer.sample(64).observations.items()}
+            expected = env.normalize_obs(raw)
+            for key in raw:
+                np.testing.assert_allclose(seen[key].numpy(), expected[key], rtol=1e-5, atol=1e-5)
+            assert not np.allclose(seen["observation"].numpy(), raw["observation"])
+    finally:
+        env.close()
+
+
 def tiny_callback(**kwargs):
     return VAETrainingCallback(
         schedule=[{"until": 200, "every": 100, "batches": 3, "skew": False}, {"until": None, "every": 100, "batches": 3}],
