@@ -10,6 +10,11 @@ and ``eval/success_rate``; ``evaluations.npz`` gets a ``final_<metric>`` array p
 The evaluation env's :class:`~sb3_skewfit.latent.LatentGoalVecEnv` has no goal sampler, so it
 keeps the env's goal images (presampled with ``eval_goals=True``), and it encodes with the training
 env's VAE: the callback links the two before every evaluation.
+
+The best model (``best_model.zip``, what ``--load-best`` loads) is chosen by the lowest final
+true-state metric rather than by the mean latent reward, whose scale changes with the VAE; in
+latent mode the VAE of that moment is saved beside it as ``best_model_vae.pt``, since the policy
+only works with the encoder it was trained on.
 """
 
 from __future__ import annotations
@@ -17,10 +22,13 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
+import os
+
 import numpy as np
 from stable_baselines3.common.callbacks import EvalCallback
 
 from sb3_skewfit.latent import find_latent_env
+from sb3_skewfit.vae import save_vae
 
 #: Info keys logged as final metrics when present (App. D metrics, then the other tasks').
 DEFAULT_METRICS = ("puck_distance", "angle_difference", "object_distance", "hand_distance", "xy_distance", "distance")
@@ -33,11 +41,18 @@ class GoalEvalCallback(EvalCallback):
 
     :param metric_keys: info keys to log as ``eval/final_<key>`` (the value at each episode's last
         step, averaged over episodes); None logs those of :data:`DEFAULT_METRICS` the env reports
+    :param best_metric: the final metric (lower is better) that picks ``best_model``: ``"auto"``
+        (the first of :data:`DEFAULT_METRICS` the env reports, ``hand_distance`` only if it is the
+        only one), an info key, or None for SB3's choice by mean reward
     """
 
-    def __init__(self, *args: Any, metric_keys: Sequence[str] | None = None, **kwargs: Any):
+    def __init__(self, *args: Any, metric_keys: Sequence[str] | None = None, best_metric: str | None = "auto",
+                 **kwargs: Any):
         super().__init__(*args, **kwargs)
         self.metric_keys = None if metric_keys is None else tuple(metric_keys)
+        self.best_metric = best_metric
+        self.best_metric_value = np.inf
+        self._best_reward = -np.inf
         self._episode_metrics: dict[str, list[float]] = {}
         self.evaluations_metrics: dict[str, list[list[float]]] = {}
         self.last_metrics: dict[str, float] = {}
@@ -64,14 +79,49 @@ class GoalEvalCallback(EvalCallback):
                 # Recorded after every episode: the logger keeps the last value, the mean of all.
                 self.logger.record(f"eval/final_{key}", float(np.mean(values)))
 
+    def _selection_key(self) -> str | None:
+        if self.best_metric != "auto":
+            return self.best_metric if self.best_metric in self.last_metrics else None
+        found = [k for k in DEFAULT_METRICS if k in self.last_metrics]
+        preferred = [k for k in found if k != "hand_distance"]
+        return (preferred or found or [None])[0]
+
+    def _save_best(self) -> None:
+        """Save the model (and in latent mode its VAE) as the best one; SB3's new-best hook."""
+        assert self.best_model_save_path is not None
+        path = os.path.join(self.best_model_save_path, "best_model")
+        self.model.save(path)
+        latent = find_latent_env(self.training_env)
+        if latent is not None:
+            save_vae(path + "_vae.pt", latent.vae, extra={"num_timesteps": int(self.num_timesteps)})
+        if self.callback_on_new_best is not None:
+            self.callback_on_new_best.on_step()
+
     def _on_step(self) -> bool:
         evaluating = self.eval_freq > 0 and self.n_calls % self.eval_freq == 0
+        saving_best = evaluating and self.best_model_save_path is not None
         if evaluating:
             self._link_vae()
             self._episode_metrics = {}
+        if saving_best:
+            self.best_mean_reward = np.inf  # this class picks and saves the best model below
         continue_training = super()._on_step()
         if evaluating:
             self.last_metrics = {k: float(np.mean(v)) for k, v in self._episode_metrics.items()}
+        if saving_best:
+            key = self._selection_key() if self.best_metric is not None else None
+            if key is not None:
+                if self.last_metrics[key] < self.best_metric_value:
+                    self.best_metric_value = self.last_metrics[key]
+                    if self.verbose >= 1:
+                        print(f"New best final {key}: {self.best_metric_value:.4f}")
+                    self._save_best()
+                self.logger.record(f"eval/best_final_{key}", self.best_metric_value)
+            elif self.last_mean_reward > self._best_reward:
+                self._save_best()
+            self._best_reward = max(self._best_reward, float(self.last_mean_reward))
+            self.best_mean_reward = self._best_reward
+        if evaluating:
             if self.verbose >= 1 and self.last_metrics:
                 print("Final metrics: " + ", ".join(f"{k} {v:.4f}" for k, v in self.last_metrics.items()))
             for key, values in self._episode_metrics.items():

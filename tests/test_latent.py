@@ -319,6 +319,29 @@ def test_latent_mode_under_subproc_and_vecnormalize(wrapping):
         env.close()
 
 
+def test_best_model_by_true_metric_with_its_vae(tmp_path):
+    """best_model.zip is the evaluation with the lowest final angle difference, saved with the
+    VAE of that moment (best_model_vae.pt), not the run's last VAE."""
+    from sb3_skewfit.vae import load_vae
+
+    venv = make_latent_env(n_envs=1, latent_dim=4, source="skewed")
+    eval_env = make_latent_env(n_envs=1, latent_dim=4, env_kwargs=dict(eval_goals=True, n_eval_goals=3), seed=1)
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+                learning_starts=150, batch_size=32, buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]), seed=0)
+    evaluation = GoalEvalCallback(eval_env, eval_freq=100, n_eval_episodes=2, log_path=str(tmp_path),
+                                  best_model_save_path=str(tmp_path), verbose=0)
+    model.learn(500, callback=[tiny_callback(), evaluation])
+    data = np.load(tmp_path / "evaluations.npz")
+    per_eval = data["final_angle_difference"].mean(axis=1)
+    best = int(np.argmin(per_eval))  # the first of equal minima: only strict improvements save
+    assert evaluation.best_metric_value == pytest.approx(per_eval[best])
+    assert (tmp_path / "best_model.zip").is_file()
+    _, checkpoint = load_vae(tmp_path / "best_model_vae.pt")
+    assert checkpoint["extra"]["num_timesteps"] == data["timesteps"][best]
+    assert SAC.load(tmp_path / "best_model.zip", env=venv).observation_space == venv.observation_space
+
+
 def tiny_callback(**kwargs):
     return VAETrainingCallback(
         schedule=[{"until": 200, "every": 100, "batches": 3, "skew": False}, {"until": None, "every": 100, "batches": 3}],
