@@ -69,6 +69,37 @@ def check_env_id(env_id: str) -> None:
         raise CLIError(f"unknown --env {env_id!r}: not a registered gymnasium env id{hint}")
 
 
+def load_config(path: str, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    """The entries of a zoo config file.
+
+    A file may build on another: ``_inherit: sac.yml`` (a path relative to the file) takes every
+    entry of that file, ``_overrides: {key: value, ...}`` is merged into each inherited entry, and
+    the file's own entries are added or replace inherited ones.
+    """
+    import yaml
+
+    path = os.path.abspath(path)
+    if path in _seen:
+        raise CLIError(f"config {path} inherits from itself (through {' -> '.join(_seen)})")
+    try:
+        with open(path) as f:
+            entries = yaml.safe_load(f) or {}
+    except (OSError, yaml.YAMLError) as e:
+        raise CLIError(f"cannot read config {path}: {str(e).splitlines()[0]}") from None
+    if not isinstance(entries, dict):
+        raise CLIError(f"config {path} must be a mapping of env ids to hyperparameters")
+    base = entries.pop("_inherit", None)
+    overrides = entries.pop("_overrides", None) or {}
+    if not isinstance(overrides, dict):
+        raise CLIError(f"_overrides in {path} must be a mapping, got {overrides!r}")
+    if base is None:
+        return entries
+    inherited = load_config(os.path.join(os.path.dirname(path), str(base)), (*_seen, path))
+    merged = {key: {**entry, **overrides} for key, entry in inherited.items()}
+    merged.update(entries)
+    return merged
+
+
 def variant_key(env_id: str, variant: str | None) -> str:
     return env_id if not variant else f"{env_id}#{variant}"
 
@@ -99,8 +130,7 @@ def _make_experiment_manager(variant: str | None):
         def read_hyperparameters(self):
             if not (self.config.endswith(".yml") or self.config.endswith(".yaml")):
                 return super().read_hyperparameters()
-            with open(self.config) as f:
-                entries = yaml.safe_load(f)
+            entries = load_config(self.config)
             env_id = self.env_name.gym_id
             key = variant_key(env_id, variant)
             if key not in entries:

@@ -3,7 +3,7 @@ import os
 import pytest
 import yaml
 
-from sb3_skewfit.cli import config_dir, vae_checkpoint_for
+from sb3_skewfit.cli import CLIError, config_dir, load_config, vae_checkpoint_for
 from cli_helpers import run_cli as run
 
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
@@ -17,6 +17,42 @@ FAST = [
 ]
 
 
+
+
+def test_config_inheritance(tmp_path):
+    tqc = load_config(os.path.join(config_dir(), "tqc.yml"))
+    sac = load_config(os.path.join(config_dir(), "sac.yml"))
+    assert set(tqc) == set(sac)  # every entry and variant
+    for key, entry in sac.items():
+        assert tqc[key] == {**entry, "top_quantiles_to_drop_per_net": 2}
+    (tmp_path / "base.yml").write_text("A: {x: 1, y: 2}\nB: {x: 3}\n")
+    (tmp_path / "child.yml").write_text("_inherit: base.yml\n_overrides: {y: 5}\nB: {x: 4}\nC: {z: 0}\n")
+    assert load_config(str(tmp_path / "child.yml")) == {"A": {"x": 1, "y": 5}, "B": {"x": 4}, "C": {"z": 0}}
+    (tmp_path / "loop.yml").write_text("_inherit: loop.yml\n")
+    with pytest.raises(CLIError, match="inherits from itself"):
+        load_config(str(tmp_path / "loop.yml"))
+    (tmp_path / "missing.yml").write_text("_inherit: nowhere.yml\n")
+    with pytest.raises(CLIError, match="cannot read config .*nowhere.yml"):
+        load_config(str(tmp_path / "missing.yml"))
+
+
+@pytest.mark.parametrize("algo, env_id", [("tqc", "SkewFit/FourRooms-v0"), ("sac", "SkewFit/AntGoal-v0"),
+                                          ("td3", "SkewFit/AntGoal-v0")])
+def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
+    fast = list(FAST)
+    if "Ant" in env_id:  # episodes of 300 steps: the VAE trains once the first one has ended
+        fast += ["learning_starts:310", "train_freq:4"]
+    result = run(["train", "--algo", algo, "--env", env_id, "-n", "320" if "Ant" in env_id else "200", "-f", "logs",
+                  "--eval-freq", "-1", "--verbose", "0", *fast], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    name = env_id.replace("/", "-")
+    run_dir = tmp_path / "logs" / algo / f"{name}_1"
+    assert (run_dir / f"{name}.zip").is_file() and (run_dir / "vae.pt").is_file()
+    config = (run_dir / name / "config.yml").read_text()
+    if algo == "tqc":
+        assert "top_quantiles_to_drop_per_net" in config
+    else:
+        assert "alpha=-2.5" in config and "reward_scale" in config
 
 
 def test_bundled_configs_are_installed():

@@ -224,3 +224,45 @@ SkewFit/VisualPickup-v0#rig-cpu:
     - sb3_skewfit.latent.LatentGoalVecEnv:
         <<: *pickup_wrapper
         source: prior              # Alg. 2 l. 5
+
+# ---------------------------------------------------------------------------------------------
+# Ant (App. D, Table 4): state-based, goals are torso (x, y) positions; the VAE models the 2D
+# achieved goals (MlpVAE) and exploration goals come from p_skewed over the buffer.
+SkewFit/AntGoal-v0: &ant
+  n_timesteps: 1000000             # not in the paper (its Ant budget is not stated)
+  policy: MultiInputPolicy
+  policy_kwargs: "dict(net_arch=[400, 300])"   # Table 4: [400, 300] ReLU policy and Q-function
+  learning_rate: !!float 1e-3      # not in the paper: the 2019 code's SAC learning rate
+  gamma: 0.9966666666666667        # Table 4: 299/300
+  batch_size: 512                  # Table 4
+  buffer_size: 1000000             # Table 4
+  learning_starts: 10000           # C.3: training delayed for the first 10K steps
+  train_freq: 4                    # Table 4: 0.25 training batches per time step ...
+  gradient_steps: 1                # ... = 1 batch every 4 steps
+  env_kwargs:
+    reward_scale: 10.0             # Table 4: reward scaling 10 (inside compute_reward, so relabelled rewards too)
+  monitor_kwargs: "dict(info_keywords=('is_success', 'xy_distance'))"
+  replay_buffer_class: SkewFitReplayBuffer
+  # Table 4: alpha = -2.5, N = 10; C.3: 20/30/50 relabelling with p_skewed goals.
+  replay_buffer_kwargs: "dict(alpha=-2.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  vec_env_wrapper:
+    - sb3_skewfit.exploration.ExplorationGoalVecEnv:
+        source: skewed             # Table 4 "Sample Goals From p_skewed"
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback:
+        schedule: c5_3             # Table 4: VAE training schedule 3 (App. C.5)
+        batch_size: 64             # Table 4
+        start_step: 10000          # C.3
+        model_class: mlp
+        vae_kwargs:
+          latent_dim: 2            # Table 4
+          beta: 10.0               # Table 4
+          hidden_sizes: [400, 300] # not in Table 4: C.2's MLP VAE
+          input_low: [-5.0, -5.0]  # not in the paper: affine scaling of torso positions to [-1, 1]
+          input_high: [5.0, 5.0]
+          decoder_std: 0.1         # not in the paper: as Four Rooms, 0.5 m in world units
+
+# alpha = 0: the same system without skew (MLE density model, uniform buffer goals).
+SkewFit/AntGoal-v0#mle:
+  <<: *ant
+  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"

@@ -23,12 +23,15 @@ class AntGoalEnv(AntEnv):
     - Observation ``Dict``: ``observation`` (29,), ``achieved_goal`` = torso (x, y),
       ``desired_goal`` = target (x, y).
     - Action: the 8 joint torques of ``Ant-v5``, in [-1, 1].
-    - Reward: ``-||achieved_goal - desired_goal||`` (App. D), vectorised in :meth:`compute_reward`.
+    - Reward: ``-reward_scale * ||achieved_goal - desired_goal||`` (App. D; Table 4's SAC reward
+      scaling of 10 is ``reward_scale=10`` in the zoo configs), vectorised in :meth:`compute_reward`,
+      so relabelled rewards are scaled too.
     - ``info``: ``xy_distance`` (the metric), ``x_position``, ``y_position``, ``is_success``.
     - Goals: uniform in ``[-goal_range, goal_range]^2`` (the paper gives no goal box; our choice).
 
     :param goal_range: half side of the square of target positions (m)
     :param success_threshold: ``is_success`` when ``xy_distance`` is below this (m)
+    :param reward_scale: factor of the reward (1: the plain negative distance)
     :param reset_noise_scale: noise of the initial state (as ``Ant-v5``)
     :param kwargs: more ``Ant-v5`` arguments (``xml_file``, ``frame_skip``, ``render_mode``, ...)
     """
@@ -38,10 +41,14 @@ class AntGoalEnv(AntEnv):
         goal_range: float = 3.0,
         success_threshold: float = 0.5,
         reset_noise_scale: float = 0.1,
+        reward_scale: float = 1.0,
         **kwargs: Any,
     ) -> None:
         if goal_range <= 0:
             raise ValueError(f"goal_range must be > 0, got {goal_range}")
+        if not (np.isfinite(reward_scale) and reward_scale > 0):
+            raise ValueError(f"reward_scale must be a finite number > 0 (Table 4: 10), got {reward_scale!r}")
+        self.reward_scale = float(reward_scale)
         kwargs.setdefault("terminate_when_unhealthy", False)
         super().__init__(
             reset_noise_scale=reset_noise_scale,
@@ -96,7 +103,7 @@ class AntGoalEnv(AntEnv):
         }
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
-        """Minus the 2D distance, over any batch dimensions (App. D).
+        """Minus ``reward_scale`` times the 2D distance, over any batch dimensions (App. D).
 
         :param achieved_goal: torso positions ``(..., 2)``
         :param desired_goal: targets ``(..., 2)``
@@ -104,7 +111,7 @@ class AntGoalEnv(AntEnv):
         :return: rewards ``(...)``
         """
         diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
-        return -np.linalg.norm(diff, axis=-1)
+        return -self.reward_scale * np.linalg.norm(diff, axis=-1)
 
     def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Always ``False``: episodes end by the time limit only."""
