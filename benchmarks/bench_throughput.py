@@ -45,7 +45,7 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
     th.manual_seed(seed)
     skewfit = kind == "skewfit"
     venv = make_vec_env(ENV_ID, n_envs=1, seed=seed)
-    env = LatentGoalVecEnv(venv, latent_dim=16, beta=20.0, source="skewed" if skewfit else "env", device="cpu", seed=seed)
+    env = LatentGoalVecEnv(venv, latent_dim=16, beta=1.0, source="skewed" if skewfit else "env", device="cpu", seed=seed)
     if skewfit:
         fractions = dict(rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, alpha=-0.5)
     else:

@@ -64,7 +64,8 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         ``desired_goal`` frames of one shape (the ``achieved_goal`` frame is the observation frame,
         as :class:`~sb3_skewfit.wrappers.ImageGoalWrapper` shows it)
     :param latent_dim: dimension of z (Table 3: 4 pusher, 16 door and pickup)
-    :param beta: KL weight of the beta-VAE (Table 3: 20 pusher and door, 30 pickup)
+    :param beta: KL weight of the beta-VAE (Table 3: 20 pusher and door, 30 pickup, with the 2019 code's
+        per-pixel mean loss; 1 here, see :class:`~sb3_skewfit.vae.ConvVAE`)
     :param source: exploration goals, ``"skewed"``, ``"prior"`` or ``"env"`` (see the module text)
     :param sampler: the goal sampler (a latent :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`);
         usually attached later by the VAE training callback
@@ -78,7 +79,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         self,
         venv: VecEnv,
         latent_dim: int = 16,
-        beta: float = 20.0,
+        beta: float = 1.0,
         source: str = "skewed",
         sampler: Any = None,
         vae: ConvVAE | None = None,

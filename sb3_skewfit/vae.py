@@ -597,9 +597,17 @@ class ConvVAE(VAE):
     heads and clamped the decoder output to [0, 1]; App. C.5 has neither.)
 
     The decoder is a Gaussian with identity variance over the 48*48*3 pixel values in [0, 1]
-    (App. C.5), so training uses the mean squared error (mean over pixels, as the 2019 code did)
-    and :meth:`log_prob` is the density of the image as float pixels in [0, 1]: unit variance
-    per pixel, normalisation constants included, no Jacobian to the uint8 scale.
+    (App. C.5). Training minimises its negative log-likelihood, 0.5 * sum over pixels of the
+    squared error, plus ``beta`` times the KL (``recon_reduction="sum"``); the 2019 code used the
+    per-pixel MEAN squared error instead (``recon_reduction="mean"``), a reconstruction term
+    6,912 / 2 times weaker for the same ``beta``. :meth:`log_prob` is the density of the image as
+    float pixels in [0, 1]: unit variance per pixel, normalisation constants included, no
+    Jacobian to the uint8 scale.
+
+    On the scenes of this package Table 3's beta = 20 collapses the posterior with either
+    reduction (every latent unused: KL 0.0001 nats after 2,000 batches of random-exploration door
+    frames; benchmarks/RESULTS.md), so the default is beta = 1 with the sum, which keeps 15 of
+    16 latents active (a deviation from Table 3, named in the zoo configs).
 
     Inputs, chosen by dtype: uint8 images HWC of shape (B, 48, 48, 3), what a replay buffer
     stores; or float images CHW of shape (B, 3, 48, 48) with values in [0, 1], the internal
@@ -608,10 +616,12 @@ class ConvVAE(VAE):
 
     :param image_shape: (height, width, channels); only (48, 48, 3) is supported
     :param latent_dim: dimension of z (16 for Visual Door and Pickup, 4 for Pusher, App. C.5)
-    :param beta: weight of the KL term (20 or 30 in App. C.5)
+    :param beta: weight of the KL term (Table 3: 20 or 30 with the 2019 loss; see above)
     :param min_logvar: lower bound of the encoder's log variance (the 2019 code's variance
         floor was 1e-3)
     :param max_logvar: upper bound of the encoder's log variance
+    :param recon_reduction: ``"sum"`` (the identity-variance Gaussian negative log-likelihood)
+        or ``"mean"`` (the 2019 code's per-pixel mean squared error)
     """
 
     default_chunk_size = 256  # 10 x 256 decoded images of 48x48x3 floats: about 70 MB per call
@@ -621,11 +631,15 @@ class ConvVAE(VAE):
         self,
         image_shape: Sequence[int] = (48, 48, 3),
         latent_dim: int = 16,
-        beta: float = 20.0,
+        beta: float = 1.0,
         min_logvar: float = math.log(1e-3),
         max_logvar: float = 2.0,
+        recon_reduction: str = "sum",
     ):
         super().__init__(latent_dim, beta, min_logvar, max_logvar)
+        if recon_reduction not in ("sum", "mean"):
+            raise ValueError(f"recon_reduction must be 'sum' or 'mean', got {recon_reduction!r}")
+        self.recon_reduction = recon_reduction
         shape = tuple(int(s) for s in image_shape)
         if shape != (48, 48, 3):
             raise ValueError(
@@ -658,6 +672,7 @@ class ConvVAE(VAE):
             "beta": self.beta,
             "min_logvar": self.min_logvar,
             "max_logvar": self.max_logvar,
+            "recon_reduction": self.recon_reduction,
         }
 
     @property
@@ -725,9 +740,10 @@ class ConvVAE(VAE):
         return squared_error
 
     def _recon_loss(self, x_norm: torch.Tensor, mean: torch.Tensor) -> torch.Tensor:
-        # Identity-variance Gaussian decoder -> MSE (App. C.5), mean over pixels as in the 2019
-        # code, which sets the balance with beta.
-        return (x_norm - mean).pow(2).flatten(1).mean(dim=1)
+        # Identity-variance Gaussian decoder (App. C.5): its NLL up to a constant, or the 2019
+        # code's per-pixel mean.
+        sq = (x_norm - mean).pow(2).flatten(1)
+        return 0.5 * sq.sum(dim=1) if self.recon_reduction == "sum" else sq.mean(dim=1)
 
     @torch.no_grad()
     def sample(self, n: int, noise: bool = False,

@@ -27,7 +27,7 @@ def _private_cache(tmp_path, monkeypatch):
 
 def make_latent_env(n_envs=2, latent_dim=4, source="skewed", env_kwargs=None, seed=0):
     venv = make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
-    return LatentGoalVecEnv(venv, latent_dim=latent_dim, beta=20.0, source=source, seed=seed)
+    return LatentGoalVecEnv(venv, latent_dim=latent_dim, source=source, seed=seed)
 
 
 def make_buffer(venv, size=1000, **kwargs):
@@ -436,9 +436,10 @@ def test_bad_inputs_are_clear(tmp_path):
 
 
 TABLE_3 = {  # path length is the registration's; latent size, beta, alpha, schedule, goal source
-    "SkewFit/VisualPusher-v0": dict(latent_dim=4, beta=20.0, alpha=-1.0, schedule="c5_2", source="prior", hazan=0.1),
-    "SkewFit/VisualDoor-v0": dict(latent_dim=16, beta=20.0, alpha=-0.5, schedule="c5_1", source="skewed", hazan=0.1),
-    "SkewFit/VisualPickup-v0": dict(latent_dim=16, beta=30.0, alpha=-1.0, schedule="c5_2", source="skewed", hazan=0.01),
+    # beta: Table 3's 20 / 20 / 30 scaled to 1 / 1 / 1.5 (the named deviation of the configs)
+    "SkewFit/VisualPusher-v0": dict(latent_dim=4, beta=1.0, alpha=-1.0, schedule="c5_2", source="prior", hazan=0.1),
+    "SkewFit/VisualDoor-v0": dict(latent_dim=16, beta=1.0, alpha=-0.5, schedule="c5_1", source="skewed", hazan=0.1),
+    "SkewFit/VisualPickup-v0": dict(latent_dim=16, beta=1.5, alpha=-1.0, schedule="c5_2", source="skewed", hazan=0.01),
 }
 
 

@@ -311,6 +311,45 @@ def test_conv_training_reduces_loss():
     assert model.loss(images)["loss"].item() < 0.5 * first
 
 
+def test_conv_reconstruction_term():
+    """"sum": the identity-variance Gaussian NLL (App. C.5); "mean": the 2019 code's per-pixel MSE."""
+    x = torch.rand(3, 3, 48, 48)
+    mean = torch.rand(3, 3, 48, 48)
+    sq = (x - mean).pow(2).flatten(1)
+    torch.testing.assert_close(ConvVAE()._recon_loss(x, mean), 0.5 * sq.sum(1))
+    torch.testing.assert_close(ConvVAE(recon_reduction="mean")._recon_loss(x, mean), sq.mean(1))
+    assert ConvVAE(recon_reduction="mean").config()["recon_reduction"] == "mean"
+    with pytest.raises(ValueError, match="recon_reduction must be 'sum' or 'mean'"):
+        ConvVAE(recon_reduction="median")
+
+
+def moving_square_images(n: int, rng: np.random.Generator) -> np.ndarray:
+    images = np.full((n, 48, 48, 3), 90, dtype=np.uint8)
+    for image, (r, c) in zip(images, rng.integers(0, 36, size=(n, 2))):
+        image[r : r + 12, c : c + 12] = (230, 40, 40)
+    return images
+
+
+def test_default_conv_vae_uses_its_latents_where_table_3_beta_collapses():
+    """The regression behind the default beta: with the 2019 loss and beta 20 the posterior
+    collapses (KL -> 0, the policy's latents carry nothing); the default keeps it informative."""
+    rng = np.random.default_rng(0)
+    data = moving_square_images(256, rng)
+    kls = {}
+    for name, model in {"default": ConvVAE(latent_dim=4),
+                        "2019": ConvVAE(latent_dim=4, beta=20.0, recon_reduction="mean")}.items():
+        torch.manual_seed(0)
+        optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
+        for _ in range(150):
+            loss = model.loss(data[rng.integers(0, 256, size=32)])["loss"]
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+        with torch.no_grad():
+            kls[name] = model.loss(data)["kl"].item()
+    assert kls["2019"] < 0.01 and kls["default"] > 0.3, kls
+
+
 # ----------------------------------------------------------------------------- checkpoints
 def trained_with_optimizer(model, x, steps=3):
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)

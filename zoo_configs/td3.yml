@@ -12,7 +12,13 @@
 # Visual tasks: log_prob_precision='auto' runs the decoder pass of the log q estimate (App. C.1) in
 # bfloat16 where the device does so natively (CUDA, CPUs with AMX / AVX-512 BF16), float32 elsewhere.
 # Not in the paper (a numerical choice): 2.4x faster refreshes, per-state error about 0.03 nats against
-# the 1.4 nats of Monte-Carlo noise of N = 10 (benchmarks/RESULTS.md).
+# the 1.4-1.8 nats of Monte-Carlo noise of N = 10 (benchmarks/RESULTS.md).
+#
+# Visual tasks, VAE: the ConvVAE trains on the identity-variance Gaussian NLL of App. C.5 (0.5 x the
+# squared error summed over pixels) with beta = 1 (1.5 for pickup) instead of Table 3's 20 (30). Table 3's
+# betas go with the 2019 code's per-pixel MEAN squared error; with either loss, beta 20 collapsed the
+# posterior on these scenes (KL 0.0001 nats, no latent used, after 2,000 batches of door frames), and
+# a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
 
 SkewFit/FourRooms-v0: &four_rooms
   n_timesteps: 30000               # not in the paper: enough for coverage to separate on a laptop
@@ -90,7 +96,7 @@ SkewFit/VisualDoor-v0: &visual_door
   vec_env_wrapper:
     - sb3_skewfit.latent.LatentGoalVecEnv: &door_wrapper
         latent_dim: 16             # Table 3
-        beta: 20.0                 # Table 3
+        beta: 1.0                  # deviation: Table 3's 20 collapses the VAE here (see the note at the top)
         source: skewed             # Table 3 "Sample Goals From p_skewed" (Alg. 2 l. 6)
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback: &door_vae
@@ -120,7 +126,7 @@ SkewFit/VisualDoor-v0#hazan:
 
 # Two-core CPU profile (deviation from Tables 2-3 and C.3/C.5 to run a few thousand steps in minutes):
 # batch 128, 1 gradient step, 1K steps before training, a 20K buffer, N = 4 latents, VAE batch 32 and
-# a short schedule (MLE for 1K steps, then Skew-Fit every 500 steps for 50 batches). Same task
+# a short schedule (MLE 200 batches every 500 steps for 2K steps, then Skew-Fit 100 batches every 500). Same task
 # values (Table 3).
 SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
   <<: *visual_door
@@ -133,8 +139,8 @@ SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback: &cpu_vae
         schedule:                  # deviation (C.5 schedule 1 trains 1000 / 200 batches every 500 steps)
-          - {until: 1000, every: 500, batches: 100, skew: false}
-          - {until: null, every: 500, batches: 50, skew: true}
+          - {until: 2000, every: 500, batches: 200, skew: false}
+          - {until: null, every: 500, batches: 100, skew: true}
         batch_size: 32             # deviation (Table 2: 64)
         start_step: 1000           # deviation (C.3: 10K)
         model_class: conv
@@ -159,7 +165,7 @@ SkewFit/VisualPusher-v0: &visual_pusher
   vec_env_wrapper:
     - sb3_skewfit.latent.LatentGoalVecEnv: &pusher_wrapper
         latent_dim: 4              # Table 3
-        beta: 20.0                 # Table 3
+        beta: 1.0                  # deviation: Table 3's 20 collapses the VAE here (see the note at the top)
         source: prior              # Table 3 "Sample Goals From q_phi^G"
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:
@@ -196,7 +202,7 @@ SkewFit/VisualPickup-v0: &visual_pickup
   vec_env_wrapper:
     - sb3_skewfit.latent.LatentGoalVecEnv: &pickup_wrapper
         latent_dim: 16             # Table 3
-        beta: 30.0                 # Table 3
+        beta: 1.5                  # deviation: Table 3's 30, scaled as the door's and pusher's 20 -> 1
         source: skewed             # Table 3 "Sample Goals From p_skewed"
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:
