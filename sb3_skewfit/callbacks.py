@@ -143,7 +143,7 @@ def image_grid(rows: list[np.ndarray]) -> np.ndarray:
 
 
 def _vae_summary(vae: VAE) -> str:
-    return ", ".join(f"{k} {vae.config()[k]}" for k in ("latent_dim", "beta") if k in vae.config())
+    return ", ".join(f"{k} {vae.config()[k]}" for k in ("latent_dim", "beta", "recon_reduction") if k in vae.config())
 
 
 def find_vec_wrapper(env: VecEnv, cls: type) -> Any:

@@ -431,7 +431,7 @@ def test_bad_inputs_are_clear(tmp_path):
     save_vae(tmp_path / "vae.pt", ConvVAE(latent_dim=8))
     model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(latent=True),
                 learning_starts=10, buffer_size=200, policy_kwargs=dict(net_arch=[8]))
-    with pytest.raises(ValueError, match=r"has latent_dim 8, beta 20.0 but the LatentGoalVecEnv has latent_dim 4"):
+    with pytest.raises(ValueError, match=r"has latent_dim 8, beta 1.0, recon_reduction sum but the LatentGoalVecEnv has latent_dim 4"):
         model.learn(1, callback=tiny_callback(load_path=str(tmp_path / "vae.pt")))
 
 
