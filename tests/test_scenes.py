@@ -227,6 +227,12 @@ def test_ant_goal_env():
     with pytest.raises(ValueError, match="outside the goal space"):
         env.set_goal([10.0, 0.0])
     assert gym.spec("SkewFit/AntGoal-v0").max_episode_steps == 300  # Table 4
+    # Table 4's reward scaling 10, applied in compute_reward so relabelled rewards are scaled too.
+    scaled = AntGoalEnv(reward_scale=10.0)
+    a, d = np.array([[1.0, 2.0], [0.0, 0.0]]), np.array([[1.0, -1.0], [3.0, 4.0]])
+    np.testing.assert_allclose(scaled.compute_reward(a, d, None), [-30.0, -50.0])
+    with pytest.raises(ValueError, match="reward_scale must be a finite number > 0"):
+        AntGoalEnv(reward_scale=0.0)
 
 
 def test_registered_path_lengths():
