@@ -275,7 +275,7 @@ SkewFit/AntGoal-v0: &ant
           hidden_sizes: [400, 300] # not in Table 4: C.2's MLP VAE
           input_low: [-5.0, -5.0]  # not in the paper: affine scaling of torso positions to [-1, 1]
           input_high: [5.0, 5.0]
-          decoder_std: 0.1         # not in the paper: as Four Rooms, 0.5 m in world units
+          decoder_std: 0.02        # not in the paper: 0.1 m in world units (at 0.5 m one of the 2 latents went unused on random-action positions)
 
 # alpha = 0: the same system without skew (MLE density model, uniform buffer goals).
 SkewFit/AntGoal-v0#mle:
