@@ -28,6 +28,7 @@ import time
 from typing import Any
 
 import numpy as np
+from _report import add_output_args, command_line, emit
 
 
 def array_bytes(obj: Any, seen: set[int] | None = None) -> int:
@@ -149,8 +150,7 @@ def main() -> None:
     parser.add_argument("--real-steps", type=int, default=2000)
     parser.add_argument("--env", default="SkewFit/VisualDoor-v0")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None, help="write the Markdown table here")
-    parser.add_argument("--append", action="store_true", help="append to --out instead of overwriting it")
+    add_output_args(parser)
     parser.add_argument("--worker", choices=["her", "skewfit"], help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.worker:
@@ -184,11 +184,10 @@ def main() -> None:
     ratio_rss = (her["rss_end"] - her["rss_start"]) / (sf["rss_end"] - sf["rss_start"])
     real = min(args.real_steps, args.size)
     fill = "real frames only" if real >= args.size else f"{real:,} real env steps, then synthetic frames of the same shape"
-    command = "python benchmarks/bench_frames.py " + " ".join(sys.argv[1:])
     lines = [
         f"# Image replay buffer memory: {args.env}, {args.size:,} transitions",
         "",
-        f"Command: `{command.strip()}`",
+        f"Command: `{command_line(None)}`",
         "",
         f"Machine: {machine()}; Python {platform.python_version()}, numpy {np.__version__}.",
         "",
@@ -203,11 +202,7 @@ def main() -> None:
         f"SkewFitReplayBuffer is {ratio_bytes:.1f}x smaller in buffer arrays and {ratio_rss:.1f}x smaller in RSS increase.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "a" if args.append else "w") as f:
-            f.write(("\n" if args.append else "") + text)
+    emit(lines, args)
 
 
 if __name__ == "__main__":

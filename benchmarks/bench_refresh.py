@@ -27,10 +27,10 @@ import copy
 import math
 import os
 import platform
-import sys
 import time
 
 import numpy as np
+from _report import add_output_args, command_line, emit
 import torch as th
 
 EP_LEN = 100
@@ -149,8 +149,7 @@ def main(argv: list[str] | None = None) -> None:
                         help="VAE batches of 64 on the rendered frames before timing (0: untrained)")
     parser.add_argument("--repeats", type=int, default=2, help="timed runs of each; the best is reported")
     parser.add_argument("--threads", type=int, default=1)
-    parser.add_argument("--out", default=None)
-    parser.add_argument("--append", action="store_true")
+    add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(args.threads)
     th.manual_seed(0)
@@ -199,7 +198,7 @@ def main(argv: list[str] | None = None) -> None:
     lines = [
         f"# Refresh of a latent frame buffer: {n_states:,} states (encode + IWAE N = {args.n_samples}), ConvVAE latent {args.latent_dim}",
         "",
-        f"Command: `python benchmarks/bench_refresh.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
+        f"Command: `{command_line(argv)}`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, torch threads {args.threads}, "
         f"torch {th.__version__}, Python {platform.python_version()}, native bfloat16: {native_bfloat16('cpu')} (CPU).",
@@ -223,11 +222,7 @@ def main(argv: list[str] | None = None) -> None:
         f"max |.| {bf_err.abs().max().item():.3f} nats over {len(x):,} states.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "a" if args.append else "w") as fh:
-            fh.write(text + "\n")
+    emit(lines, args)
 
 
 if __name__ == "__main__":

@@ -24,11 +24,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 
-import numpy as np
 import torch as th
+from _report import add_output_args, command_line, emit
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 
@@ -82,8 +81,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--learning-starts", type=int, default=500)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None)
-    parser.add_argument("--append", action="store_true")
+    add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(1)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -96,7 +94,7 @@ def main(argv: list[str] | None = None) -> None:
     lines = [
         f"# Env steps/s from pixels: RIG + Skew-Fit vs SAC + HER, SkewFit/VisualDoor-v0, {args.steps} steps",
         "",
-        f"Command: `python benchmarks/bench_throughput.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
+        f"Command: `{command_line(argv)}`",
         "",
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, torch threads 1, "
         f"torch {th.__version__}, Python {platform.python_version()} (CPU).",
@@ -114,11 +112,7 @@ def main(argv: list[str] | None = None) -> None:
         "and run-to-run noise.",
         "",
     ]
-    text = "\n".join(lines)
-    print(text)
-    if args.out:
-        with open(args.out, "a" if args.append else "w") as fh:
-            fh.write(text + "\n")
+    emit(lines, args)
 
 
 if __name__ == "__main__":

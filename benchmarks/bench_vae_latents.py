@@ -23,10 +23,10 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
 
 import numpy as np
+from _report import add_output_args, command_line, emit
 import torch as th
 
 STATE_NAMES = ("hand x", "hand y", "hand z", "door angle")
@@ -101,8 +101,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--batches", type=int, default=2000)
     parser.add_argument("--settings", nargs="+", default=["mean:20", "sum:20", "sum:1", "sum:0.2"])
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", default=None)
-    parser.add_argument("--append", action="store_true")
+    add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(1)
     frames, states = door_frames(args.frames, args.seed)
@@ -110,7 +109,7 @@ def main(argv: list[str] | None = None) -> None:
     lines = [
         f"### ConvVAE latents on Visual Door frames: {args.frames} random-action frames, {args.batches} batches of 64",
         "",
-        f"Command: `python benchmarks/bench_vae_latents.py {' '.join(argv if argv is not None else sys.argv[1:])}`",
+        f"Command: `{command_line(argv)}`",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (1 thread, CPU). "
         f"Door open (> 0.05 rad) in {opened:.0%} of the frames.",
@@ -127,11 +126,7 @@ def main(argv: list[str] | None = None) -> None:
             f"{r['ess -0.5']:.4f} / {r['ess -1.0']:.4f} | {r['seconds']:.0f} |"
         )
         print(lines[-1], flush=True)
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if args.out:
-        with open(args.out, "a" if args.append else "w") as fh:
-            fh.write(text + "\n")
+    emit(lines, args)
 
 
 if __name__ == "__main__":

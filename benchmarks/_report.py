@@ -1,0 +1,29 @@
+"""Output of the benchmark scripts: the command line they ran with and their Markdown report."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def add_output_args(parser: argparse.ArgumentParser) -> None:
+    """``--out FILE`` (write the Markdown report there) and ``--append``."""
+    parser.add_argument("--out", default=None, help="write the Markdown report here")
+    parser.add_argument("--append", action="store_true", help="append to --out instead of overwriting it")
+
+
+def command_line(argv: list[str] | None) -> str:
+    """The command that reproduces this run, e.g. ``python benchmarks/bench_x.py --steps 10``."""
+    script = os.path.relpath(sys.argv[0]) if sys.argv and sys.argv[0] else "benchmarks/<script>.py"
+    return " ".join(["python", script, *(sys.argv[1:] if argv is None else argv)])
+
+
+def emit(lines: list[str], args: argparse.Namespace) -> str:
+    """Print the report and write it to ``args.out`` (appended with ``args.append``)."""
+    text = "\n".join(lines)
+    print(text)
+    if args.out:
+        with open(args.out, "a" if args.append else "w") as fh:
+            fh.write(text + "\n")
+    return text
