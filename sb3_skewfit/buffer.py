@@ -618,10 +618,10 @@ class SkewFitReplayBuffer(HerReplayBuffer):
     def _estimate_log_density(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray) -> np.ndarray:
         out = np.empty(b_idx.size, dtype=np.float64)
         step = self.refresh_chunk_size
+        precision = getattr(self, "log_prob_precision", "float32")  # buffers pickled before the option
+        kwargs = {} if precision == "float32" else {"precision": precision}
         for start in range(0, b_idx.size, step):
             data = self.density_inputs(b_idx[start : start + step], e_idx[start : start + step])
-            precision = getattr(self, "log_prob_precision", "float32")  # buffers pickled before the option
-            kwargs = {} if precision == "float32" else {"precision": precision}
             lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator, **kwargs)
             out[start : start + step] = lq.detach().cpu().numpy() if isinstance(lq, th.Tensor) else np.asarray(lq)
         return out

@@ -417,16 +417,15 @@ class VAE(nn.Module, abc.ABC):
 
         return squared_error
 
-    def _log_weights(self, x_norm: torch.Tensor, eps: torch.Tensor, squared_error=None) -> torch.Tensor:
-        """log p(z_i) + log p(x|z_i) - log q(z_i|x) in the internal space, shape (N, B)."""
+    def _log_weights(self, x_norm: torch.Tensor, eps: torch.Tensor, squared_error) -> torch.Tensor:
+        """log p(z_i) + log p(x|z_i) - log q(z_i|x) in the internal space, shape (N, B);
+        ``squared_error`` is a function of :meth:`_squared_error_fn`."""
         n_samples, batch = eps.shape[:2]
         mu, logvar = self._encode(x_norm)
         z = mu + (0.5 * logvar).exp() * eps  # (N, B, L)
         # With z = mu + std * eps, log q(z|x) = sum(-eps^2 / 2 - logvar / 2) - L/2 log 2pi; the
         # 2pi terms of log p(z) and log q(z|x) cancel.
         log_prior_ratio = 0.5 * (eps.pow(2) + logvar - z.pow(2)).sum(dim=-1)
-        if squared_error is None:
-            squared_error = self._squared_error_fn(torch.float32)
         sq_err = squared_error(z.reshape(n_samples * batch, self.latent_dim), x_norm)
         dim = math.prod(x_norm.shape[1:])
         log_std = self.decoder_log_std

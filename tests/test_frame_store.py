@@ -140,6 +140,15 @@ def make_buffers(venv, size, her=True, **kwargs):
     return skew, plain
 
 
+def assert_samples_match_her(her, skew, batch_size, n_seeds):
+    """Under the same global seed both buffers draw identical batches."""
+    for seed in range(n_seeds):
+        np.random.seed(seed)
+        a = her.sample(batch_size)
+        np.random.seed(seed)
+        assert_same_samples(a, skew.sample(batch_size))
+
+
 def assert_same_samples(a, b):
     for key in a.observations:
         th.testing.assert_close(a.observations[key], b.observations[key], rtol=0, atol=0)
@@ -268,22 +277,14 @@ def test_samples_equal_her_on_bitflipping_images(strategy):
     fill([skew, her], venv, 260, reference=ref)
     assert_exact(skew, ref)
     np.testing.assert_array_equal(skew.ep_length, her.ep_length)
-    for seed in range(3):
-        np.random.seed(seed)
-        a = her.sample(64)
-        np.random.seed(seed)
-        assert_same_samples(a, skew.sample(64))
+    assert_samples_match_her(her, skew, 64, 3)
 
 
 def test_samples_equal_her_with_two_envs_after_wraparound():
     venv = make_venv(2, shape=(8, 8, 1))
     skew, her = make_buffers(venv, size=50, episode_frames_capacity=200)
     fill([skew, her], venv, 133)
-    for seed in range(4):
-        np.random.seed(seed)
-        a = her.sample(96)
-        np.random.seed(seed)
-        assert_same_samples(a, skew.sample(96))
+    assert_samples_match_her(her, skew, 96, 4)
 
 
 def test_frame_keys_selection():
@@ -388,11 +389,7 @@ def test_truncate_last_trajectory_after_load_matches_her():
     # The env goes on from where it was; the buffers see a new episode starting mid-trajectory.
     fill([skew, her], venv, 70, seed=2, start_obs=obs, reference=ref, check_every_step=True)
     np.testing.assert_array_equal(skew.ep_length, her.ep_length)
-    for seed in range(3):
-        np.random.seed(seed)
-        a = her.sample(64)
-        np.random.seed(seed)
-        assert_same_samples(a, skew.sample(64))
+    assert_samples_match_her(her, skew, 64, 3)
 
 
 def test_sac_save_and_load_replay_buffer(tmp_path):

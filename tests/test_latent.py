@@ -37,7 +37,9 @@ def make_buffer(venv, size=1000, **kwargs):
 
 
 def collect(venv, buffer, n_steps, seed=0):
-    """Random actions stored as SB3's off-policy loop stores them (terminal observation at ends)."""
+    """Random actions stored as SB3's off-policy loop stores them (terminal observation at ends);
+    ``buffer`` may be a list of buffers, which then all get the same transitions."""
+    buffers = buffer if isinstance(buffer, (list, tuple)) else [buffer]
     rng = np.random.default_rng(seed)
     obs = venv.reset()
     for _ in range(n_steps):
@@ -47,7 +49,8 @@ def collect(venv, buffer, n_steps, seed=0):
         for i in np.flatnonzero(dones):
             for k in stored_next:
                 stored_next[k][i] = infos[i]["terminal_observation"][k]
-        buffer.add(obs, stored_next, actions, rewards, dones, infos)
+        for b in buffers:
+            b.add(obs, stored_next, actions, rewards, dones, infos)
         obs = next_obs
     return obs
 
@@ -173,15 +176,7 @@ def test_refresh_precision_reaches_the_vae_and_stays_close():
     venv = make_latent_env(n_envs=1)
     buffers = {p: make_buffer(venv, alpha=-1.0, n_importance_samples=4, log_prob_precision=p, seed=0)
                for p in ("float32", "bfloat16")}
-    rng = np.random.default_rng(0)
-    obs = venv.reset()
-    for _ in range(EP_LEN + 5):
-        actions = rng.uniform(-1, 1, size=(1, 3)).astype(np.float32)
-        next_obs, rewards, dones, infos = venv.step(actions)
-        stored = {k: (infos[0]["terminal_observation"][k][None] if dones[0] else v) for k, v in next_obs.items()}
-        for b in buffers.values():
-            b.add(obs, stored, actions, rewards, dones, infos)
-        obs = next_obs
+    collect(venv, list(buffers.values()), EP_LEN + 5)
     seen = []
     original = venv.vae.log_prob
     venv.vae.log_prob = lambda *a, **kw: seen.append(kw.get("precision", "float32")) or original(*a, **kw)
@@ -202,15 +197,7 @@ def test_hazan_reward_adds_minus_log_density():
     kwargs = dict(rollout_goal_fraction=1.0, future_goal_fraction=0.0, skewed_goal_fraction=0.0, alpha=0.0,
                   n_importance_samples=2, seed=0)
     plain, hazan = make_buffer(venv, **kwargs), make_buffer(venv, hazan_lambda=0.1, **kwargs)
-    rng = np.random.default_rng(0)
-    obs = venv.reset()
-    for _ in range(EP_LEN + 20):
-        actions = rng.uniform(-1, 1, size=(1, 3)).astype(np.float32)
-        next_obs, rewards, dones, infos = venv.step(actions)
-        stored = {k: (infos[0]["terminal_observation"][k][None] if dones[0] else v) for k, v in next_obs.items()}
-        for b in (plain, hazan):
-            b.add(obs, stored, actions, rewards, dones, infos)
-        obs = next_obs
+    collect(venv, [plain, hazan], EP_LEN + 20)
     plain.refresh(venv.vae)
     hazan.refresh(venv.vae)
     # RIG without Hazan: nothing reads log q, so it is not estimated.
