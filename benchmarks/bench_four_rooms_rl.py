@@ -2,14 +2,17 @@
 against the same system with alpha = 0 and against SAC + plain HER on the env's own goals.
 
 Each run is ``sb3_skewfit train --env SkewFit/FourRooms-v0 --variant ...`` (the bundled zoo
-config), saved with its replay buffer. After the same number of steps we measure
+config), saved with its replay buffer, with evaluations on the env's goals every ``--eval-freq``
+steps (the learning curve, ``evaluations.npz``) and the CLI's final evaluation. The sweep is
+resumable: a run whose ``<out>/runs/<method>_seed<seed>.json`` exists is skipped, so the same command after an interruption
+finishes the sweep (an interrupted run starts again). After the same number of steps we measure
 
 - coverage: the normalised entropy of the visited states (all transitions stored: the buffer is
   larger than the run) on the 20 x 20 grid, and the fraction of grid cells visited;
 - evaluation: final distance to goals drawn uniformly over the free space (the env's own goals),
   deterministic policy, and the success rate at the env's threshold.
 
-Usage: python benchmarks/bench_four_rooms_rl.py --steps 15000 --seeds 0 1 2 --jobs 2
+Usage: python benchmarks/bench_four_rooms_rl.py --steps 30000 --seeds 0 1 2 3 4 --jobs 2
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -30,7 +34,7 @@ METHODS = {"skewfit": None, "mle": "mle", "her": "her"}
 
 @dataclass
 class Args:
-    steps: int = 15000
+    steps: int = 30000
     """env steps per run"""
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     """one run per seed and method"""
@@ -42,17 +46,41 @@ class Args:
     """folder for the runs and results.json"""
     params: list[str] = field(default_factory=list)
     """extra -params overrides passed to every run (name the deviation in RESULTS.md)"""
-    eval_episodes: int = 200
-    """evaluation episodes on uniformly drawn goals"""
+    eval_episodes: int = 100
+    """final evaluation episodes on the env's goals (uniform over the free space)"""
+    eval_freq: int = 5000
+    """steps between evaluations during training (50 episodes each): the learning curve"""
 
 
-def train(args: Args, method: str, seed: int) -> str:
-    """One training run in its own folder (rl_zoo3 numbers runs per folder: parallel runs must not share one)."""
+def run(args: Args, method: str, seed: int) -> dict:
+    """Train and measure one (method, seed), or read its result if a previous sweep finished it."""
     log_dir = os.path.join(args.out, method, f"seed{seed}")
+    # Results live outside the (ignored) run folders, so they can be committed and a later sweep skips them.
+    result_path = os.path.join(args.out, "runs", f"{method}_seed{seed}.json")
+    if os.path.isfile(result_path):
+        with open(result_path) as f:
+            return json.load(f)
+    if os.path.isdir(log_dir):
+        shutil.rmtree(log_dir)  # an interrupted run: start it again
+    start = time.time()
+    run_dir = train(args, method, seed, log_dir)
+    result = {"method": method, "seed": seed, "steps": args.steps, "train_time_s": time.time() - start}
+    result.update(evaluate(run_dir))
+    os.makedirs(os.path.dirname(result_path), exist_ok=True)
+    with open(result_path + ".tmp", "w") as f:
+        json.dump(result, f, indent=1)
+    os.replace(result_path + ".tmp", result_path)
+    print(method, {k: v for k, v in result.items() if not isinstance(v, list)}, flush=True)
+    return result
+
+
+def train(args: Args, method: str, seed: int, log_dir: str) -> str:
+    """One training run in its own folder (rl_zoo3 numbers runs per folder: parallel runs must not share one)."""
     os.makedirs(log_dir, exist_ok=True)
     cmd = [sys.executable, "-m", "sb3_skewfit.cli", "train", "--algo", "sac", "--env", "SkewFit/FourRooms-v0",
-           "-n", str(args.steps), "--seed", str(seed), "-f", log_dir, "--save-replay-buffer", "--eval-freq", "-1",
-           "--num-threads", "1", "--verbose", "0", "--log-interval", "-2"]
+           "-n", str(args.steps), "--seed", str(seed), "-f", log_dir, "--save-replay-buffer",
+           "--eval-freq", str(args.eval_freq), "--eval-episodes", "50", "--final-eval-episodes", str(args.eval_episodes),
+           "--num-threads", "1", "--verbose", "0", "--log-interval", "-2", "--no-progress"]
     if METHODS[method]:
         cmd += ["--variant", METHODS[method]]
     if args.params:
@@ -64,38 +92,31 @@ def train(args: Args, method: str, seed: int) -> str:
     return os.path.join(log_dir, "sac", "SkewFit-FourRooms-v0_1")
 
 
-def evaluate(run_dir: str, episodes: int, seed: int) -> dict[str, float]:
+def evaluate(run_dir: str) -> dict:
+    """Coverage of the stored states, the CLI's final evaluation and the evaluation curve of a run."""
     import gymnasium as gym
-    from stable_baselines3 import SAC
     from stable_baselines3.common.save_util import load_from_pkl
 
     import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit.metrics import histogram_2d
 
-    env = gym.make("SkewFit/FourRooms-v0")
-    unwrapped = env.unwrapped
+    unwrapped = gym.make("SkewFit/FourRooms-v0").unwrapped
     buffer = load_from_pkl(os.path.join(run_dir, "replay_buffer.pkl"))
     filled = buffer.buffer_size if buffer.full else buffer.pos
     visited = buffer.next_observations["achieved_goal"][:filled].reshape(-1, 2)
     mask = unwrapped.valid_cell_mask(20)
-    from sb3_skewfit.metrics import histogram_2d
-
     counts = histogram_2d(visited, -10.0, 10.0, 20)
-    model = SAC.load(os.path.join(run_dir, "SkewFit-FourRooms-v0.zip"), env=env, buffer_size=1, device="cpu")
-    distances, successes = [], []
-    for ep in range(episodes):
-        obs, _ = env.reset(seed=10_000 + 1000 * seed + ep)
-        done = False
-        while not done:
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-        distances.append(info["distance"])
-        successes.append(info["is_success"])
+    with open(os.path.join(run_dir, "final_evaluation.json")) as f:
+        final = json.load(f)
+    curve = np.load(os.path.join(run_dir, "evaluations.npz"))
     return {
         "coverage_entropy": float(unwrapped.coverage_entropy(visited)),
         "cells_visited": float(((counts > 0) & mask).sum() / mask.sum()),
-        "final_distance": float(np.mean(distances)),
-        "success_rate": float(np.mean(successes)),
+        "final_distance": final["final_distance"],
+        "final_distance_median": final["final_distance_median"],
+        "success_rate": final["success_rate"],
+        "curve_steps": curve["timesteps"].tolist(),
+        "curve_success": curve["successes"].mean(axis=1).tolist(),
     }
 
 
@@ -116,22 +137,23 @@ def main() -> None:
     runs = [(m, s) for m in args.methods for s in args.seeds]
     start = time.time()
     with ThreadPoolExecutor(args.jobs) as pool:
-        dirs = list(pool.map(lambda ms: train(args, *ms), runs))
-    results: dict[str, list[dict[str, float]]] = {m: [] for m in args.methods}
-    for (m, s), d in zip(runs, dirs):
-        r = evaluate(d, args.eval_episodes, s)
-        r["seed"] = s
-        results[m].append(r)
-        print(m, r, flush=True)
+        finished = list(pool.map(lambda ms: run(args, *ms), runs))
+    results: dict[str, list[dict]] = {m: [r for r in finished if r["method"] == m] for m in args.methods}
     with open(os.path.join(args.out, "results.json"), "w") as f:
         json.dump({"args": vars(args), "results": results, "wall_time_s": time.time() - start}, f, indent=2)
     print(f"\nSAC on SkewFit/FourRooms-v0, {args.steps} steps, seeds {args.seeds} (mean +- std over seeds)\n")
-    print("| method | visited-state entropy (normalised) | cells visited | final distance | success rate |")
-    print("|---|---|---|---|---|")
+    print("| method | success rate (final, 100 episodes) | success, mean of the last 2 evaluations | "
+          "final distance | visited-state entropy | cells visited | train time (s) |")
+    print("|---|---|---|---|---|---|---|")
     for m, rs in results.items():
-        cells = [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}"
-                 for k in ("coverage_entropy", "cells_visited", "final_distance", "success_rate")]
+        last = [float(np.mean(r["curve_success"][-2:])) for r in rs]
+        cells = [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}" for k in ("success_rate",)]
+        cells.append(f"{np.mean(last):.3f} +- {np.std(last):.3f}")
+        cells += [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}"
+                  for k in ("final_distance", "coverage_entropy", "cells_visited")]
+        cells.append(f"{np.mean([r['train_time_s'] for r in rs]):.0f}")
         print(f"| {m} | " + " | ".join(cells) + " |")
+        print(f"|   per seed | " + ", ".join(f"{r['seed']}: {r['success_rate']:.2f}" for r in rs) + " | | | | | |")
     print(f"\nwall time {time.time() - start:.0f}s")
 
 

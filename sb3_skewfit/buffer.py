@@ -62,14 +62,17 @@ from sb3_skewfit.vae import LOG_PROB_PRECISIONS
 from sb3_skewfit.skew import (
     SIRSampler,
     check_alpha,
+    count_unusable,
     effective_sample_size,
     skew_weights,
+    total_variation,
     truncate_weights,
     weight_entropy,
 )
 
 GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
 GOAL_ENV_KEYS = ("observation", "achieved_goal", "desired_goal")
+PRIOR_GOAL_DISTRIBUTIONS = ("standard", "fitted")
 
 
 class DensityModel(Protocol):
@@ -199,6 +202,11 @@ class SkewFitReplayBuffer(HerReplayBuffer):
     :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
         clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
         (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
+    :param stability_samples: at each skewed refresh, this many random slots get a second,
+        independent estimate of log q; ``refresh_stats`` then holds ``stability_tv``, the total
+        variation between p_skewed restricted to those slots under the two estimates (0: the skew
+        is density, not Monte-Carlo noise; 1: it is noise), and ``log_density_noise``, their mean
+        absolute difference in nats. 0 disables it
     :param seed: seed of the SIR random generator; None draws one from numpy's global RNG (which
         SB3 seeds from the model's seed before it builds the buffer)
     :param frame_keys: keys stored once per transition in a :class:`~sb3_skewfit.frame_store.FrameStore`
@@ -218,6 +226,10 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         text): latents in the observation keys, frames from ``info["frames"]`` in the frame store,
         rewards -||z' - z_g|| (Alg. 2 l. 16), :meth:`refresh` re-encodes all frames
     :param frame_shape: shape of the frames in latent mode; None takes the LatentGoalVecEnv's
+    :param prior_goal_distribution: latent mode, where ``prior`` goals come from: ``"standard"``
+        (z ~ N(0, I), Alg. 2 l. 14) or ``"fitted"`` (a diagonal Gaussian fitted to the encodings of
+        the stored states at each refresh, Alg. 2 l. 3 "fit prior p(z) to latent encodings"; the 2019
+        code's ``dist_mu`` / ``dist_std``). N(0, I) until the first refresh
     :param hazan_lambda: weight lambda of the Hazan et al. reward -log q(s') added to every reward
         (C.3); 0 disables it. Slots stored since the last refresh have no estimate yet and get the
         mean log density of that refresh
@@ -248,6 +260,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         refresh_chunk_size: int = 4096,
         prior_pool_size: int = 10_000,
         max_weight_ratio: float | None = None,
+        stability_samples: int = 1024,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -255,6 +268,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         latent: bool = False,
         frame_shape: Sequence[int] | None = None,
         hazan_lambda: float = 0.0,
+        prior_goal_distribution: str = "standard",
     ):
         self.alpha = check_alpha(alpha)
         if max_weight_ratio is not None and not float(max_weight_ratio) >= 1.0:
@@ -313,6 +327,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.log_prob_precision = log_prob_precision
         self.refresh_chunk_size = int(refresh_chunk_size)
         self.prior_pool_size = int(prior_pool_size)
+        if isinstance(stability_samples, bool) or not isinstance(stability_samples, (int, np.integer)) or stability_samples < 0:
+            raise ValueError(f"stability_samples must be an integer >= 0 (0 disables the diagnostic), got {stability_samples!r}")
+        self.stability_samples = int(stability_samples)
         if seed is None:
             seed = int(np.random.randint(0, 2**31 - 1))
         self.rng = np.random.default_rng(seed)
@@ -368,6 +385,14 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 dtype=np.uint8,
             )
         self._log_density_fill = 0.0  # -log q of slots not estimated yet (Hazan reward)
+        if prior_goal_distribution not in PRIOR_GOAL_DISTRIBUTIONS:
+            raise ValueError(
+                f"prior_goal_distribution must be one of {PRIOR_GOAL_DISTRIBUTIONS}, got {prior_goal_distribution!r}"
+            )
+        self.prior_goal_distribution = prior_goal_distribution
+        # Latent mode: per-dimension mean and std of the stored states' encodings (last refresh).
+        self.latent_mean: np.ndarray | None = None
+        self.latent_std: np.ndarray | None = None
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         # Buffers pickled before the frame store existed hold every key in the parent's arrays.
@@ -378,6 +403,10 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         state.setdefault("latent_dim", None)
         state.setdefault("hazan_lambda", 0.0)
         state.setdefault("_log_density_fill", 0.0)
+        state.setdefault("stability_samples", 0)
+        state.setdefault("prior_goal_distribution", "standard")
+        state.setdefault("latent_mean", None)
+        state.setdefault("latent_std", None)
         super().__setstate__(state)
 
     # ------------------------------------------------------------------ storage
@@ -540,6 +569,8 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.next_observations["achieved_goal"][b_idx, e_idx] = z_next
         self.observations["desired_goal"][b_idx, e_idx] = z_goal
         self.next_observations["desired_goal"][b_idx, e_idx] = z_goal
+        self.latent_mean = z_next.mean(axis=0).astype(np.float32)
+        self.latent_std = z_next.std(axis=0).astype(np.float32)
         return int(unique.size)
 
     # ------------------------------------------------------------------ p_skewed
@@ -583,6 +614,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 stats["ess"] = effective_sample_size(w)
                 stats["ess_fraction"] = stats["ess"] / valid.size
                 stats["weight_entropy"] = weight_entropy(w, normalise=True)
+                stats.update(self._stability(density_model, b_idx, e_idx, log_q))
             else:
                 self._sir = SIRSampler(valid)
                 stats["ess"] = float(valid.size)
@@ -592,12 +624,29 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 stats["log_density_mean"] = float(np.mean(log_q))
                 stats["log_density_min"] = float(np.min(log_q))
                 stats["log_density_max"] = float(np.max(log_q))
+                # NaN / +inf estimates get no skew weight; counted so a broken model shows.
+                stats["n_unusable_log_density"] = float(count_unusable(log_q))
             if not self.latent:
                 self.prior_goals = self._sample_prior_pool(density_model)
         self._in_table[b_idx, e_idx] = True
         self.n_refreshes += 1
         self.refresh_stats = stats
         return stats
+
+    def _stability(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray, log_q: np.ndarray) -> dict[str, float]:
+        """Refresh-to-refresh stability of p_skewed: a second independent log q estimate on a
+        random subset of the slots, compared with the first (see ``stability_samples``)."""
+        m = min(self.stability_samples, b_idx.size)
+        if m < 2:
+            return {}
+        pick = self.rng.choice(b_idx.size, size=m, replace=False)
+        again = self._estimate_log_density(model, b_idx[pick], e_idx[pick])
+        first, second = skew_weights(log_q[pick], self.alpha), skew_weights(again, self.alpha)
+        cap = getattr(self, "max_weight_ratio", None)
+        return {
+            "stability_tv": total_variation(truncate_weights(first, cap), truncate_weights(second, cap)),
+            "log_density_noise": float(np.mean(np.abs(log_q[pick] - again))),
+        }
 
     def _check_density_model(self, model: DensityModel) -> None:
         goal_shape = self.density_space.shape
@@ -683,15 +732,52 @@ class SkewFitReplayBuffer(HerReplayBuffer):
 
     def sample_prior_goals(self, n: int) -> np.ndarray:
         """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh);
-        in latent mode z ~ N(0, I) directly (Alg. 2 l. 14).
+        in latent mode latents from the prior p(z) (Alg. 2 l. 14): N(0, I), or the Gaussian fitted
+        to the encodings with ``prior_goal_distribution="fitted"``.
 
         Before any density model exists they fall back to p_skewed (uniform) buffer goals.
         """
         if self.latent:
-            return self.rng.standard_normal((n, self.latent_dim)).astype(np.float32)
+            z = self.rng.standard_normal((n, self.latent_dim))
+            if getattr(self, "prior_goal_distribution", "standard") == "fitted" and self.latent_mean is not None:
+                z = self.latent_mean + self.latent_std * z
+            return z.astype(np.float32)
         if self.prior_goals is None:
             return self.sample_skewed_goals(n)
         return self.prior_goals[self.rng.integers(0, len(self.prior_goals), size=n)].copy()
+
+    def latent_diagnostics(self, n: int = 2000) -> dict[str, float]:
+        """Latent mode: is the latent space usable by a policy? From up to ``n`` stored next-state
+        encodings: the per-dimension spread of the encoder means (mean and smallest std), the active
+        units (dimensions whose variance across states exceeds 0.01, Burda et al. 2016), the median
+        distance from an encoding to its nearest other encoding (the scale of the space), and the
+        mean distance from p_skewed and prior goals to their nearest encoding (goals far from every
+        encoding give nearly constant rewards -||z' - z_g||)."""
+        if not self.latent or not self.has_complete_episode:
+            return {}
+        valid = self.valid_slots()
+        b_idx, e_idx = np.unravel_index(valid[self.rng.integers(0, valid.size, size=n)], self.ep_length.shape)
+        z = self.next_observations["achieved_goal"][b_idx, e_idx].astype(np.float64)
+        z = np.unique(z, axis=0)
+        std = z.std(axis=0)
+
+        def nearest(points: np.ndarray, exclude_self: bool = False) -> np.ndarray:
+            d = np.sqrt(np.maximum(((points[:, None, :] - z[None, :, :]) ** 2).sum(-1), 0.0))
+            if exclude_self:
+                d[d == 0.0] = np.inf
+            return d.min(axis=1)
+
+        m = min(500, len(z))
+        out = {
+            "encoder_std_mean": float(std.mean()),
+            "encoder_std_min": float(std.min()),
+            "active_units": float((std**2 > 0.01).sum()),
+        }
+        if len(z) > 1:
+            out["encoding_nn_distance"] = float(np.median(nearest(z[:m], exclude_self=True)))
+        out["skewed_goal_distance"] = float(nearest(self.sample_skewed_goals(m).astype(np.float64)).mean())
+        out["prior_goal_distance"] = float(nearest(self.sample_prior_goals(m).astype(np.float64)).mean())
+        return out
 
     def sample_density_data(self, n: int, skewed: bool = True) -> np.ndarray:
         """A training batch for the density model: p_skewed (SIR) samples, or uniform (MLE)."""

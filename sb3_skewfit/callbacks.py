@@ -33,8 +33,14 @@ from sb3_skewfit.latent import LatentGoalVecEnv, find_latent_env
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
 
 # A schedule is a list of phases; a phase lasts while (steps since start_step) < until (None: for
-# ever) and trains the VAE every ``every`` env steps for ``batches`` batches, from p_skewed if
-# ``skew`` else uniformly (MLE).
+# ever) and trains the VAE every ``every`` env steps for ``batches`` batches, uniformly (MLE) if
+# not ``skew``. In a ``skew`` phase each batch mixes uniform buffer samples (a fraction
+# ``uniform_fraction``, default :data:`SKEW_PHASE_UNIFORM_FRACTION`) with p_skewed samples: Alg. 2
+# l. 29-30 fine-tunes the VAE on uniform data AND on p_skewed data after the MLE phase.
+# Alg. 2 l. 29-30: in the skew phase the VAE is fine-tuned on uniform buffer data and on p_skewed
+# data, one half of each batch each. 0 trains on p_skewed alone (the oracle's Alg. 1 form).
+SKEW_PHASE_UNIFORM_FRACTION = 0.5
+
 SCHEDULES: dict[str, dict[str, Any]] = {
     # App. C.2: batch 256, 1000 batches each time. The first training is MLE: the density estimates
     # of an untrained VAE are meaningless, so skewing by them would be noise.
@@ -87,14 +93,20 @@ def resolve_schedule(schedule: str | list[dict[str, Any]]) -> list[dict[str, Any
         raise ValueError("VAE schedule needs at least one phase")
     previous = -1
     for i, p in enumerate(phases):
-        unknown = set(p) - {"until", "every", "batches", "skew"}
+        unknown = set(p) - {"until", "every", "batches", "skew", "uniform_fraction"}
         if unknown:
-            raise ValueError(f"VAE schedule phase {i} has unknown keys {sorted(unknown)} (allowed: until, every, batches, skew)")
+            raise ValueError(
+                f"VAE schedule phase {i} has unknown keys {sorted(unknown)} (allowed: until, every, batches, skew, uniform_fraction)"
+            )
         for key in ("every", "batches"):
             if not isinstance(p.get(key), int) or p[key] < 1:
                 raise ValueError(f"VAE schedule phase {i}: {key} must be an integer >= 1, got {p.get(key)!r}")
         p.setdefault("skew", True)
         p["skew"] = bool(p["skew"])
+        fraction = p.get("uniform_fraction", SKEW_PHASE_UNIFORM_FRACTION if p["skew"] else 1.0)
+        if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"VAE schedule phase {i}: uniform_fraction must be a number in [0, 1], got {fraction!r}")
+        p["uniform_fraction"] = float(fraction) if p["skew"] else 1.0
         until = p.get("until")
         if until is None and i != len(phases) - 1:
             raise ValueError(f"VAE schedule phase {i}: only the last phase may have until=None")
@@ -134,6 +146,16 @@ def build_density_model(goal_space: spaces.Space, model_class: str | None = None
             )
         return ConvVAE(image_shape=shape, **kwargs)
     raise ValueError(f"model_class must be 'mlp' or 'conv', got {model_class!r}")
+
+
+def make_adam(params, learning_rate: float) -> th.optim.Adam:
+    """Adam for the VAE, fused (one kernel for all parameters) where torch offers it for the
+    parameters' device, the plain per-tensor loop otherwise: the same update either way."""
+    params = list(params)
+    try:
+        return th.optim.Adam(params, lr=learning_rate, fused=True)
+    except (RuntimeError, TypeError, ValueError):
+        return th.optim.Adam(params, lr=learning_rate)
 
 
 def image_grid(rows: list[np.ndarray]) -> np.ndarray:
@@ -259,7 +281,7 @@ class VAETrainingCallback(BaseCallback):
         check_input_shape(self.vae, self.buffer.density_space.shape, what=what)
         self.vae.to(self.device)
         if self.optimizer is None:
-            self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+            self.optimizer = make_adam(self.vae.parameters(), self.learning_rate)
         self._initialised = True
 
     def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
@@ -290,7 +312,7 @@ class VAETrainingCallback(BaseCallback):
             # Load into the wrapper's own VAE: evaluation envs that share it stay linked.
             env.vae.load_state_dict(self.vae.state_dict())
             state = self.optimizer.state_dict() if self.optimizer is not None else None
-            self.optimizer = th.optim.Adam(env.vae.parameters(), lr=self.learning_rate)
+            self.optimizer = make_adam(env.vae.parameters(), self.learning_rate)
             if state is not None:
                 self.optimizer.load_state_dict(state)
         self.vae = env.vae
@@ -353,13 +375,22 @@ class VAETrainingCallback(BaseCallback):
             self.save(os.path.join(self.save_path, "vae.pt"))
 
     # ------------------------------------------------------------------ the work
-    def train_vae(self, n_batches: int, skewed: bool) -> dict[str, float]:
-        """``n_batches`` Adam steps on buffer samples: p_skewed (SIR) if ``skewed``, else uniform."""
+    def train_vae(self, n_batches: int, skewed: bool, uniform_fraction: float = SKEW_PHASE_UNIFORM_FRACTION) -> dict[str, float]:
+        """``n_batches`` Adam steps on buffer samples: uniform ones (MLE) unless ``skewed``; with
+        ``skewed`` each batch holds ``round(uniform_fraction * batch_size)`` uniform samples and the
+        rest from p_skewed by SIR (Alg. 2 l. 29-30; 0 for p_skewed alone)."""
         assert self.vae is not None and self.optimizer is not None
+        n_uniform = self.batch_size if not skewed else int(round(uniform_fraction * self.batch_size))
+        n_skewed = self.batch_size - n_uniform
         self.vae.train()
         sums = {"loss": 0.0, "recon": 0.0, "kl": 0.0}
         for _ in range(n_batches):
-            x = self.buffer.sample_density_data(self.batch_size, skewed=skewed)
+            parts = []
+            if n_uniform:
+                parts.append(self.buffer.sample_density_data(n_uniform, skewed=False))
+            if n_skewed:
+                parts.append(self.buffer.sample_density_data(n_skewed, skewed=True))
+            x = parts[0] if len(parts) == 1 else np.concatenate(parts)
             losses = self.vae.loss(th.as_tensor(x, device=self.device))
             self.optimizer.zero_grad()
             losses["loss"].backward()
@@ -376,7 +407,7 @@ class VAETrainingCallback(BaseCallback):
             # Entering the skew phase: build p_skewed from the current model before sampling it.
             self.buffer.refresh(self.vae, skew=True)
         start = time.perf_counter()
-        losses = self.train_vae(phase["batches"], skewed=skewed)
+        losses = self.train_vae(phase["batches"], skewed=skewed, uniform_fraction=phase["uniform_fraction"])
         train_time = time.perf_counter() - start
         start = time.perf_counter()
         # The table serves until the next training: skew it if that training is in a skew phase.
@@ -389,6 +420,7 @@ class VAETrainingCallback(BaseCallback):
         record.update({"vae/train_time_s": train_time, "vae/refresh_time_s": refresh_time, "vae/n_trainings": self.n_trainings})
         record["vae/skewed_training"] = float(skewed)
         record.update({f"skew/{k}": v for k, v in stats.items()})
+        record.update({f"latent/{k}": v for k, v in self.buffer.latent_diagnostics().items()})
         record.update(self._goal_entropies())
         for k, v in record.items():
             self.logger.record(k, v)
@@ -460,7 +492,7 @@ class VAETrainingCallback(BaseCallback):
         """Restore a VAE saved by :meth:`save` (model, optimizer and schedule position)."""
         vae, checkpoint = load_vae(path, device=self.device)
         self.vae = vae
-        self.optimizer = th.optim.Adam(self.vae.parameters(), lr=self.learning_rate)
+        self.optimizer = make_adam(self.vae.parameters(), self.learning_rate)
         if checkpoint.get("optimizer") is not None:
             self.optimizer.load_state_dict(checkpoint["optimizer"])
         extra = checkpoint.get("extra") or {}

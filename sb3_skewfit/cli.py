@@ -3,7 +3,10 @@
 Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
-runs rl_zoo3's training with ``zoo_configs/<algo>.yml``. A config file holds one entry per env id
+runs rl_zoo3's training with ``zoo_configs/<algo>.yml``, with a progress bar (``--no-progress``
+turns it off), then evaluates the trained policy on the env's own goals
+(``--final-eval-episodes N``, 100 by default, 0 skips it): it prints the success rate and the final
+distances and writes them to ``final_evaluation.json`` in the run folder. A config file holds one entry per env id
 (the Skew-Fit configuration) and variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
 RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, --seed, -f,
 --tensorboard-log, -params, --progress, -conf, --eval-freq, ...).
@@ -108,8 +111,9 @@ def config_entries(config: dict[str, Any], env_id: str) -> list[str]:
     return sorted(k.split("#", 1)[1] for k in config if k.startswith(env_id + "#"))
 
 
-def _make_experiment_manager(variant: str | None):
-    """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer and VAE saving."""
+def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0):
+    """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer, VAE saving and
+    a final evaluation on the env's own goals (``final_eval_episodes`` > 0)."""
     import rl_zoo3.exp_manager as exp_manager_module
     import yaml
     from rl_zoo3.exp_manager import ExperimentManager
@@ -118,6 +122,7 @@ def _make_experiment_manager(variant: str | None):
     import sb3_skewfit
     import sb3_skewfit.buffer
     import sb3_skewfit.callbacks
+    import sb3_skewfit.policies  # noqa: F401  (policy_kwargs strings name its extractor)
     from sb3_skewfit.buffer import SkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
     from sb3_skewfit.evaluation import GoalEvalCallback
@@ -179,6 +184,31 @@ def _make_experiment_manager(variant: str | None):
                         cb.save_freq = self.save_freq  # already divided by n_envs, as the zoo's checkpoints
                     if self.continue_training and cb.load_path is None:
                         cb.load_path = vae_checkpoint_for(self.trained_agent)
+
+        def save_trained_model(self, model) -> None:
+            super().save_trained_model(model)
+            if final_eval_episodes > 0:
+                self.final_evaluation(model, final_eval_episodes)
+
+        def final_evaluation(self, model, n_episodes: int) -> dict[str, Any]:
+            """Evaluate the trained policy on the env's own goals; print one line and write
+            ``final_evaluation.json`` in the run folder."""
+            import json
+
+            from sb3_skewfit.evaluation import evaluate_goal_reaching, format_goal_reaching
+
+            env = self.create_envs(1, eval_env=True)
+            try:
+                result = evaluate_goal_reaching(model, env, n_eval_episodes=n_episodes)
+            finally:
+                env.close()
+            result["num_timesteps"] = int(model.num_timesteps)
+            print(format_goal_reaching(result))
+            path = os.path.join(self.save_path, "final_evaluation.json")
+            with open(path, "w") as f:
+                json.dump(result, f, indent=1)
+            print(f"Final evaluation written to {path}")
+            return result
 
         def _load_pretrained_agent(self, hyperparams, env):
             model = super()._load_pretrained_agent(hyperparams, env)
@@ -246,8 +276,14 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--algo", default=DEFAULT_ALGO)
     pre.add_argument("--env", default=DEFAULT_ENV)
     pre.add_argument("--variant", default=None)
+    pre.add_argument("--final-eval-episodes", type=int, default=100)
+    pre.add_argument("--no-progress", action="store_true")
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
+    if args.final_eval_episodes < 0:
+        raise CLIError(f"--final-eval-episodes must be >= 0 (0 skips the final evaluation), got {args.final_eval_episodes}")
+    if not args.no_progress and not any(a in ("-P", "--progress") for a in rest):
+        rest = [*rest, "--progress"]
     if args.help:
         print(__doc__)
         print("rl_zoo3 flags:\n")
@@ -257,8 +293,13 @@ def cmd_train(argv: list[str]) -> None:
     if not has_conf:
         default_config(args.algo)  # a clear error before the zoo starts
     import rl_zoo3.train
+    import rl_zoo3.utils
 
-    rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant)
+    import sb3_skewfit.policies  # noqa: F401
+
+    # -params values are eval'd in rl_zoo3.utils: let them name the package's classes too.
+    rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]
+    rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant, args.final_eval_episodes)
     sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
     rl_zoo3.train.train()
 

@@ -27,11 +27,29 @@ import os
 import numpy as np
 from stable_baselines3.common.callbacks import EvalCallback
 
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
+
 from sb3_skewfit.latent import find_latent_env
 from sb3_skewfit.vae import save_vae
 
 #: Info keys logged as final metrics when present (App. D metrics, then the other tasks').
 DEFAULT_METRICS = ("puck_distance", "angle_difference", "object_distance", "hand_distance", "xy_distance", "distance")
+
+
+def spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman rank correlation of two samples (average ranks for ties); 0 if one is constant."""
+    def ranks(x: np.ndarray) -> np.ndarray:
+        r = np.empty(len(x), dtype=np.float64)
+        r[np.argsort(x, kind="stable")] = np.arange(len(x), dtype=np.float64)
+        _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+        return (np.bincount(inverse, weights=r) / counts)[inverse]
+
+    ra, rb = ranks(np.asarray(a, dtype=np.float64)), ranks(np.asarray(b, dtype=np.float64))
+    if ra.std() == 0 or rb.std() == 0:
+        return 0.0
+    return float(np.corrcoef(ra, rb)[0, 1])
 
 
 class GoalEvalCallback(EvalCallback):
@@ -56,6 +74,8 @@ class GoalEvalCallback(EvalCallback):
         self._episode_metrics: dict[str, list[float]] = {}
         self.evaluations_metrics: dict[str, list[list[float]]] = {}
         self.last_metrics: dict[str, float] = {}
+        self._latent_eval = False
+        self._latent_distances: list[float] = []
 
     def _link_vae(self) -> None:
         eval_latent, train_latent = find_latent_env(self.eval_env), find_latent_env(self.training_env)
@@ -78,6 +98,26 @@ class GoalEvalCallback(EvalCallback):
                 values.append(float(info[key]))
                 # Recorded after every episode: the logger keeps the last value, the mean of all.
                 self.logger.record(f"eval/final_{key}", float(np.mean(values)))
+        terminal = info.get("terminal_observation")
+        if self._latent_eval and isinstance(terminal, dict) and "achieved_goal" in terminal:
+            # The latent distance the policy was rewarded on, to compare with the true metric.
+            gap = np.asarray(terminal["achieved_goal"], dtype=np.float64) - np.asarray(terminal["desired_goal"], dtype=np.float64)
+            self._latent_distances.append(float(np.linalg.norm(gap)))
+
+    def _log_latent_probe(self) -> None:
+        """Latent mode: does the latent distance the policy optimises track the true metric?
+        Logs ``eval/final_latent_distance`` and ``eval/latent_true_spearman``, the rank correlation
+        over the evaluation's episodes between the final latent distance to the goal and the final
+        true-state metric (near 1: a usable reward; near 0: the latents do not see the task)."""
+        key = self._selection_key()
+        if not self._latent_distances:
+            return
+        self.logger.record("eval/final_latent_distance", float(np.mean(self._latent_distances)))
+        truth = self._episode_metrics.get(key or "", [])
+        if len(truth) == len(self._latent_distances) >= 3:
+            rho = spearman(np.asarray(self._latent_distances), np.asarray(truth))
+            self.last_metrics["latent_true_spearman"] = rho
+            self.logger.record("eval/latent_true_spearman", rho)
 
     def _selection_key(self) -> str | None:
         if self.best_metric != "auto":
@@ -103,11 +143,14 @@ class GoalEvalCallback(EvalCallback):
         if evaluating:
             self._link_vae()
             self._episode_metrics = {}
+            self._latent_eval = find_latent_env(self.eval_env) is not None
+            self._latent_distances = []
         if saving_best:
             self.best_mean_reward = np.inf  # this class picks and saves the best model below
         continue_training = super()._on_step()
         if evaluating:
             self.last_metrics = {k: float(np.mean(v)) for k, v in self._episode_metrics.items()}
+            self._log_latent_probe()
         if saving_best:
             key = self._selection_key() if self.best_metric is not None else None
             if key is not None:
@@ -138,3 +181,70 @@ class GoalEvalCallback(EvalCallback):
                     **extra,
                 )
         return continue_training
+
+
+def evaluate_goal_reaching(
+    model: BaseAlgorithm,
+    env: VecEnv,
+    n_eval_episodes: int = 100,
+    deterministic: bool = True,
+    metric_keys: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Success rate and final true-state metrics of ``model`` on the env's own goals.
+
+    Runs :func:`~stable_baselines3.common.evaluation.evaluate_policy` and reads each episode's
+    last ``info``: ``is_success`` and the metrics of :data:`DEFAULT_METRICS` the env reports (or
+    ``metric_keys``). An evaluation env has no goal sampler, so its episodes keep the env's goals
+    (uniform over the free space for Four Rooms, the presampled goal images for the visual tasks);
+    a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` in ``env`` encodes with the training VAE, and
+    a VecNormalize takes the training env's statistics.
+
+    :return: ``{"n_episodes", "success_rate", "final_<key>" (mean), "final_<key>_median",
+        "successes", "final_<key>_values"}``
+    """
+    if int(n_eval_episodes) < 1:
+        raise ValueError(f"n_eval_episodes must be >= 1, got {n_eval_episodes!r}")
+    train_env = model.get_env()
+    if train_env is not None:
+        train_latent, eval_latent = find_latent_env(train_env), find_latent_env(env)
+        if train_latent is not None and eval_latent is not None and eval_latent.vae is not train_latent.vae:
+            eval_latent.use_vae(train_latent.vae)
+        try:
+            sync_envs_normalization(train_env, env)
+        except (TypeError, AttributeError):
+            pass  # the two chains differ (no VecNormalize in one): nothing to copy
+    successes: list[float] = []
+    values: dict[str, list[float]] = {}
+
+    def on_step(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+        if not locals_["done"]:
+            return
+        info = locals_["info"]
+        if "is_success" in info:
+            successes.append(float(info["is_success"]))
+        keys = metric_keys if metric_keys is not None else [k for k in DEFAULT_METRICS if k in info]
+        for key in keys:
+            if key in info:
+                values.setdefault(key, []).append(float(info[key]))
+
+    evaluate_policy(model, env, n_eval_episodes=int(n_eval_episodes), deterministic=deterministic, callback=on_step)
+    result: dict[str, Any] = {"n_episodes": int(n_eval_episodes)}
+    if successes:
+        result["success_rate"] = float(np.mean(successes))
+        result["successes"] = successes
+    for key, vals in values.items():
+        result[f"final_{key}"] = float(np.mean(vals))
+        result[f"final_{key}_median"] = float(np.median(vals))
+        result[f"final_{key}_values"] = vals
+    return result
+
+
+def format_goal_reaching(result: dict[str, Any]) -> str:
+    """One line of :func:`evaluate_goal_reaching`'s result: success and final metrics."""
+    parts = [f"{result['n_episodes']} episodes on the env's goals"]
+    if "success_rate" in result:
+        parts.append(f"success {result['success_rate']:.2f}")
+    for key, value in result.items():
+        if key.startswith("final_") and not key.endswith(("_median", "_values")):
+            parts.append(f"{key} mean {value:.3f} / median {result[key + '_median']:.3f}")
+    return "Final evaluation: " + ", ".join(parts)

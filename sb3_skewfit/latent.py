@@ -197,8 +197,12 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
             drawn = self.sampler.sample_goal_states(n)
             if drawn is not None:
                 return drawn
-        # Alg. 2 l. 5 (RIG, Table 3 "q_phi^G"), and l. 6 while the buffer is empty.
-        z = self.rng.standard_normal((n, self.latent_dim)).astype(np.float32)
+        # Alg. 2 l. 5 (RIG, Table 3 "q_phi^G"), and l. 6 while the buffer is empty: the buffer's prior
+        # (N(0, I) or the Gaussian fitted to the encodings), N(0, I) before it has one.
+        if self.source == "prior" and hasattr(self.sampler, "sample_prior_goals") and self.sampler.has_complete_episode:
+            z = np.asarray(self.sampler.sample_prior_goals(n), dtype=np.float32)
+        else:
+            z = self.rng.standard_normal((n, self.latent_dim)).astype(np.float32)
         return z, self.decode(z)
 
     def _start_episodes(self, obs: dict[str, np.ndarray], env_indices: np.ndarray) -> None:

@@ -33,13 +33,15 @@ def skew_log_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
     """Normalised log skew weights log w_i with w_i proportional to exp(alpha * log q_i) (Eq. 3).
 
     Computed in log space with max-subtraction, so it neither overflows nor underflows to all-zero
-    for log densities spanning any finite range. Non-finite log densities (a state the model
-    assigns no mass, -inf) get the largest weight under alpha < 0 only if they are the only such
-    states; to keep SIR well defined they are replaced by the smallest finite value.
+    for log densities spanning any finite range. Non-finite log densities never become favourites:
+    under alpha < 0, +inf (infinite density) gets weight 0 as the limit of q^alpha, NaN (no
+    estimate) gets weight 0, and -inf (zero density) is the strongest pull but bounded: it gets
+    the weight of the smallest finite log density. With no usable state (all NaN / +inf) the
+    weights are uniform. :func:`count_unusable` counts the NaN and +inf entries.
 
     :param log_density: (N,) log q(s_i)
     :param alpha: skew exponent, <= 0
-    :return: (N,) float64 log weights with logsumexp == 0
+    :return: (N,) float64 log weights with logsumexp == 0 (-inf for weight 0)
     """
     alpha = check_alpha(alpha)
     log_q = np.asarray(log_density, dtype=np.float64).reshape(-1)
@@ -47,14 +49,22 @@ def skew_log_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
         raise ValueError("log_density is empty: need at least one state to build skew weights")
     if alpha == 0.0:
         return np.full(log_q.shape, -math.log(log_q.size))
+    usable = ~(np.isnan(log_q) | (log_q == np.inf))
     finite = np.isfinite(log_q)
-    if not finite.all():
-        if not finite.any():
-            return np.full(log_q.shape, -math.log(log_q.size))
-        log_q = np.where(finite, log_q, log_q[finite].min())
-    v = alpha * log_q
-    v -= v.max()
+    if not finite.any():
+        # Only -inf (all equally improbable) or nothing usable: uniform over what is usable.
+        keep = usable if usable.any() else np.ones_like(usable)
+        return np.where(keep, -math.log(int(keep.sum())), -np.inf)
+    log_q = np.where(log_q == -np.inf, log_q[finite].min(), log_q)
+    v = np.where(usable, alpha * log_q, -np.inf)
+    v -= v[usable].max()
     return v - math.log(np.exp(v).sum())
+
+
+def count_unusable(log_density: np.ndarray) -> int:
+    """Number of NaN and +inf log densities (weight 0 in :func:`skew_log_weights`)."""
+    log_q = np.asarray(log_density, dtype=np.float64)
+    return int(np.count_nonzero(np.isnan(log_q) | (log_q == np.inf)))
 
 
 def skew_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
@@ -94,6 +104,24 @@ def truncate_weights(weights: np.ndarray, max_weight_ratio: float | None) -> np.
     first = int(np.argmax(desc[1:] <= c * (1 + 1e-9)))
     capped = np.minimum(w, c[first])
     return capped / capped.sum()
+
+
+def total_variation(p: np.ndarray, q: np.ndarray) -> float:
+    """Total variation distance 0.5 * sum |p_i - q_i| of two distributions over the same states.
+
+    Both are renormalised to sum 1 first (so restrictions of p_skewed to a subset compare too).
+
+    :param p: (N,) non-negative weights
+    :param q: (N,) non-negative weights
+    :return: a number in [0, 1]
+    """
+    p = np.asarray(p, dtype=np.float64).reshape(-1)
+    q = np.asarray(q, dtype=np.float64).reshape(-1)
+    if p.shape != q.shape or p.size == 0:
+        raise ValueError(f"total_variation needs two non-empty weight vectors of one size, got {p.shape} and {q.shape}")
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and p.min() >= 0 and q.min() >= 0 and p.sum() > 0 and q.sum() > 0):
+        raise ValueError("total_variation needs finite non-negative weights with a positive sum")
+    return float(0.5 * np.abs(p / p.sum() - q / q.sum()).sum())
 
 
 def effective_sample_size(weights: np.ndarray) -> float:

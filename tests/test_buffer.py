@@ -112,6 +112,55 @@ def test_refresh_matches_model_and_skews_sir():
     assert (skewed_goals**2).sum(-1).mean() > (ag**2).sum(-1).mean() + 0.1
 
 
+class NoisyDensity(QuadraticDensity):
+    """log q = -||x||^2 plus Gaussian noise of std ``noise`` nats on every call."""
+
+    def __init__(self, input_shape, noise):
+        super().__init__(input_shape)
+        self.noise = noise
+        self.rng = np.random.default_rng(0)
+
+    def log_prob(self, x, n_samples=10, estimator="iwae"):
+        exact = super().log_prob(x, n_samples, estimator)
+        return exact + th.as_tensor(self.rng.normal(0.0, self.noise, len(x)), dtype=exact.dtype)
+
+
+def test_stability_diagnostic_separates_density_from_noise():
+    buf, venv = make_buffer(alpha=-1.0, seed=0, stability_samples=64)
+    fill([buf], venv, 150)
+    exact = buf.refresh(QuadraticDensity((N_BITS,)))
+    # The same model twice: identical estimates, p_skewed is pure signal.
+    assert exact["stability_tv"] == pytest.approx(0.0, abs=1e-12) and exact["log_density_noise"] == 0.0
+    noisy = buf.refresh(NoisyDensity((N_BITS,), noise=20.0))
+    # Noise of 20 nats swamps a density spread of 4 nats: the two estimates pick different favourites.
+    assert noisy["stability_tv"] > 0.8 and noisy["log_density_noise"] > 10
+    mild = buf.refresh(NoisyDensity((N_BITS,), noise=0.05))
+    assert mild["stability_tv"] < 0.1
+    off, _ = make_buffer(alpha=-1.0, stability_samples=0)
+    fill([off], venv, 50)
+    assert "stability_tv" not in off.refresh(QuadraticDensity((N_BITS,)))
+    # Nothing is skewed in the MLE phase, so nothing to measure.
+    assert "stability_tv" not in buf.refresh(QuadraticDensity((N_BITS,)), skew=False)
+
+
+class NonFiniteDensity(QuadraticDensity):
+    def log_prob(self, x, n_samples=10, estimator="iwae"):
+        out = super().log_prob(x, n_samples, estimator)
+        out[0], out[1] = float("nan"), float("inf")
+        return out
+
+
+def test_nan_and_inf_estimates_are_never_drawn():
+    buf, venv = make_buffer(alpha=-1.0, seed=0, refresh_chunk_size=10_000, stability_samples=0)
+    fill([buf], venv, 100)
+    stats = buf.refresh(NonFiniteDensity((N_BITS,)))
+    assert stats["n_unusable_log_density"] == 2.0
+    first_two = set(buf.valid_slots()[:2].tolist())
+    sb, se = buf.sample_skewed_slots(20_000)
+    drawn = set(np.ravel_multi_index((sb, se), buf.ep_length.shape).tolist())
+    assert not drawn & first_two
+
+
 def test_mle_phase_is_uniform_and_alpha_zero_is_uniform():
     for kwargs, skew in [({"alpha": -1.0}, False), ({"alpha": 0.0}, True)]:
         buf, venv = make_buffer(**kwargs)
@@ -164,6 +213,7 @@ def test_sampling_before_first_episode_raises():
         (dict(skewed_goal_fraction=-0.1, rollout_goal_fraction=0.8), "skewed_goal_fraction"),
         (dict(density_estimator="mc"), "density_estimator"),
         (dict(n_importance_samples=0), "n_importance_samples"),
+        (dict(stability_samples=-1), "stability_samples"),
     ],
 )
 def test_bad_arguments(kwargs, match):

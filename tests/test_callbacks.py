@@ -15,13 +15,15 @@ from sb3_skewfit.vae import MlpVAE
 def test_presets_follow_the_appendix():
     # App. C.5 schedule 2: MLE every 500 steps x 1000 batches for 5K steps, Skew-Fit every 500 x 200
     # until 50K, then every 1000 x 200.
+    # Alg. 2 l. 29-30: the skew phases fine-tune on uniform AND p_skewed data (half of each batch).
     assert resolve_schedule("c5_2") == [
-        {"until": 5000, "every": 500, "batches": 1000, "skew": False},
-        {"until": 50000, "every": 500, "batches": 200, "skew": True},
-        {"until": None, "every": 1000, "batches": 200, "skew": True},
+        {"until": 5000, "every": 500, "batches": 1000, "skew": False, "uniform_fraction": 1.0},
+        {"until": 50000, "every": 500, "batches": 200, "skew": True, "uniform_fraction": 0.5},
+        {"until": None, "every": 1000, "batches": 200, "skew": True, "uniform_fraction": 0.5},
     ]
-    assert resolve_schedule("c5_1")[1] == {"until": None, "every": 500, "batches": 200, "skew": True}
-    assert resolve_schedule("c5_3")[0] == {"until": 40000, "every": 4000, "batches": 1000, "skew": False}
+    assert resolve_schedule("c5_1")[1] == {"until": None, "every": 500, "batches": 200, "skew": True, "uniform_fraction": 0.5}
+    assert resolve_schedule("c5_3")[0] == {"until": 40000, "every": 4000, "batches": 1000, "skew": False, "uniform_fraction": 1.0}
+    assert resolve_schedule([{"until": None, "every": 1, "batches": 1, "uniform_fraction": 0}])[0]["uniform_fraction"] == 0.0
     assert SCHEDULES["four_rooms"]["batch_size"] == 256 and SCHEDULES["c5_1"]["batch_size"] == 64
     cb = VAETrainingCallback(schedule="c5_2")
     assert cb.batch_size == 64
@@ -38,6 +40,8 @@ def test_presets_follow_the_appendix():
         ([{"until": None, "every": 10, "batches": 1}, {"until": None, "every": 1, "batches": 1}], "only the last"),
         ([{"until": 10, "every": 1, "batches": 1}, {"until": 5, "every": 1, "batches": 1}], "increasing"),
         ([{"every": 1, "batches": 1, "often": True}], "unknown keys"),
+        ([{"every": 1, "batches": 1, "uniform_fraction": 1.5}], "uniform_fraction"),
+        ([{"every": 1, "batches": 1, "uniform_fraction": "half"}], "uniform_fraction"),
     ],
 )
 def test_bad_schedules(schedule, match):
@@ -165,3 +169,45 @@ def test_density_model_must_match_goal_space(tmp_path):
     cb = VAETrainingCallback(vae=MlpVAE(3))
     with pytest.raises(ValueError, match=r"\(3,\).*\(2,\)"):
         model.learn(10, callback=cb)
+
+
+def test_skew_phase_batches_mix_uniform_and_p_skewed_samples(tmp_path):
+    # Alg. 2 l. 29-30: after the MLE phase the VAE is fine-tuned on uniform AND on p_skewed data.
+    model, callback, _ = make_model(tmp_path)
+    model.learn(450, callback=callback)
+    calls = []
+    original = model.replay_buffer.sample_density_data
+
+    def record(n, skewed=True):
+        calls.append((n, skewed))
+        return original(n, skewed=skewed)
+
+    model.replay_buffer.sample_density_data = record
+    callback.train_vae(3, skewed=True)
+    assert calls == [(32, False), (32, True)] * 3
+    calls.clear()
+    callback.train_vae(2, skewed=True, uniform_fraction=0.0)  # p_skewed alone (Alg. 1 form)
+    assert calls == [(64, True)] * 2
+    calls.clear()
+    callback.train_vae(2, skewed=False)
+    assert calls == [(64, False)] * 2
+
+
+def test_logged_stability_of_p_skewed(tmp_path):
+    th.manual_seed(0)
+    model, callback, _ = make_model(tmp_path)
+    model.learn(1300, callback=callback)
+    last = callback.history[-1]
+    assert last["vae/skewed_training"] == 1.0
+    assert 0.0 <= last["skew/stability_tv"] <= 1.0 and last["skew/log_density_noise"] >= 0.0
+    assert last["skew/n_unusable_log_density"] == 0.0
+
+
+def test_spearman_rank_correlation():
+    from sb3_skewfit.evaluation import spearman
+
+    assert spearman(np.array([1.0, 2, 3, 4]), np.array([10.0, 20, 35, 40])) == pytest.approx(1.0)
+    assert spearman(np.array([1.0, 2, 3, 4]), np.array([4.0, 3, 2, 1])) == pytest.approx(-1.0)
+    # Ties take average ranks: scipy.stats.spearmanr gives 0.9486832980505138 here.
+    assert spearman(np.array([1.0, 1, 2, 3]), np.array([1.0, 2, 3, 4])) == pytest.approx(0.9486832980505138)
+    assert spearman(np.ones(4), np.arange(4.0)) == 0.0

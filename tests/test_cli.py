@@ -1,5 +1,7 @@
+import json
 import os
 
+import numpy as np
 import pytest
 import yaml
 
@@ -72,6 +74,7 @@ def test_bundled_configs_are_installed():
         (["train", "--variant", "nope", "-n", "10"], "no --variant 'nope'"),
         (["fly"], "unknown command 'fly'"),
         (["oracle", "--alpha", "1"], "alpha"),
+        (["train", "--final-eval-episodes", "-1"], "--final-eval-episodes must be >= 0"),
     ],
 )
 def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
@@ -90,6 +93,13 @@ def test_train_then_enjoy_and_resume(tmp_path):
     assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file()
     assert (run_dir / "vae.pt").is_file() and (run_dir / "rl_model_200_steps_vae.pt").is_file()
     assert vae_checkpoint_for(str(run_dir / "rl_model_200_steps.zip")) == str(run_dir / "rl_model_200_steps_vae.pt")
+    # The trained policy is evaluated on the env's own goals: one line, and the numbers in a file.
+    line = [ln for ln in result.stdout.splitlines() if ln.startswith("Final evaluation:")]
+    assert line and "100 episodes on the env's goals, success " in line[0] and "final_distance mean" in line[0]
+    final = json.loads((run_dir / "final_evaluation.json").read_text())
+    assert final["n_episodes"] == 100 and len(final["successes"]) == 100 and final["num_timesteps"] == 300
+    assert 0.0 <= final["success_rate"] <= 1.0 and final["final_distance"] > 0
+    assert np.mean(final["successes"]) == final["success_rate"]
 
     result = run(["enjoy", "--algo", "sac", "-f", "logs", "--no-render", "-n", "30"], tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]

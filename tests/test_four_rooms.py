@@ -260,6 +260,20 @@ def test_step_reward_and_success_info():
     assert not info["is_success"] and reward == pytest.approx(-1.0, abs=1e-5)
 
 
+def test_sparse_reward_is_minus_one_until_success():
+    env = FourRoomsEnv(noise_std=0.0, distance_threshold=0.5, reward_type="sparse")
+    env.reset(seed=0, options={"goal": [-5.0, -5.0]})
+    obs, reward, _, _, info = env.step(np.array([-0.52, -0.5], dtype=np.float32))  # 0.2 from the goal
+    assert info["is_success"] and reward == 0.0
+    obs, reward, _, _, info = env.step(np.array([-0.6, -0.5], dtype=np.float32))  # 1.0 from the goal
+    assert not info["is_success"] and reward == -1.0
+    achieved = np.array([[-5.0, -5.0], [-5.49, -5.0], [-5.5, -5.0], [0.0, 0.0]])
+    rewards = env.compute_reward(achieved, np.array([-5.0, -5.0]), None)
+    # The radius is exclusive, as is_success: distance 0.5 is not a success.
+    np.testing.assert_array_equal(rewards, [0.0, 0.0, -1.0, -1.0])
+    assert rewards.dtype == np.float32
+
+
 def test_coverage_entropy():
     env = FourRoomsEnv()
     uniform = sample_free(50_000, np.random.default_rng(5), WALLS)
@@ -294,6 +308,7 @@ def test_render_rgb_array(tmp_path):
         ({"start_radius": -1.0}, "start_radius"),
         ({"render_mode": "human"}, "render_mode"),
         ({"render_size": 2}, "render_size"),
+        ({"reward_type": "shaped"}, "reward_type"),
     ],
 )
 def test_env_bad_input_raises(kwargs, name):

@@ -238,6 +238,30 @@ def test_exploration_goals_are_latents_of_stored_frames_or_prior():
     assert_latents_equal(fresh["observation"], prior_env.encode(prior_env.frames))
 
 
+def test_fitted_prior_goals_follow_the_encodings():
+    # Alg. 2 l. 3 / the 2019 code's dist_mu, dist_std: prior goals from a Gaussian fitted to the encodings.
+    venv = make_latent_env(n_envs=2, source="prior")
+    standard = make_buffer(venv, alpha=0.0)
+    fitted = make_buffer(venv, alpha=0.0, prior_goal_distribution="fitted", seed=0)
+    collect(venv, [standard, fitted], EP_LEN + 5)
+    for b in (standard, fitted):
+        b.refresh(venv.vae)
+    z = fitted.next_observations["achieved_goal"][fitted.live_slots()]
+    np.testing.assert_allclose(fitted.latent_mean, z.mean(0), rtol=1e-4, atol=1e-5)
+    goals = fitted.sample_prior_goals(20_000)
+    np.testing.assert_allclose(goals.mean(0), z.mean(0), atol=4 * z.std(0).max() / np.sqrt(20_000) + 1e-4)
+    np.testing.assert_allclose(goals.std(0), z.std(0), rtol=0.05, atol=1e-4)
+    assert abs(standard.sample_prior_goals(20_000).std(0).mean() - 1.0) < 0.05
+    # The diagnostic sees it: fitted prior goals sit much closer to the encodings than N(0, I) ones.
+    assert fitted.latent_diagnostics()["prior_goal_distance"] < standard.latent_diagnostics()["prior_goal_distance"]
+    # The prior exploration goals of the wrapper come from the attached buffer's prior.
+    venv.attach(fitted)
+    obs = venv.reset()
+    np.testing.assert_array_equal(venv.goal_frames, venv.decode(obs["desired_goal"]))
+    with pytest.raises(ValueError, match="prior_goal_distribution"):
+        make_buffer(venv, prior_goal_distribution="buffer")
+
+
 @pytest.mark.parametrize("source", ["skewed", "prior"])
 def test_first_episode_gets_an_exploration_goal(source):
     """learn() resets before the callback attaches the buffer: the first episode's goal is still
@@ -377,8 +401,17 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
     grids = callback.image_grids(4)  # App. B.3 / Fig. 12 grids, 50 px per 48 px image
     assert grids["vae/reconstructions"].shape == (100, 200, 3) and grids["vae/prior_samples"].shape == (50, 200, 3)
     assert grids["goals/p_skewed_samples"].dtype == np.uint8
+    # Item 4 of the learning issue: is the latent space usable? Logged at every VAE update.
+    last = callback.history[-1]
+    assert 0 <= last["latent/active_units"] <= 4 and last["latent/encoder_std_mean"] >= last["latent/encoder_std_min"] >= 0
+    for key in ("latent/encoding_nn_distance", "latent/skewed_goal_distance", "latent/prior_goal_distance"):
+        assert np.isfinite(last[key]) and last[key] >= 0
+    # p_skewed goals are stored states: their nearest encoding is themselves.
+    assert last["latent/skewed_goal_distance"] == pytest.approx(0.0, abs=1e-6)
     if algo is SAC:
         assert "angle_difference" in evaluation.last_metrics
+        # The probe of latent distance against the true metric: one final latent distance per episode.
+        assert len(evaluation._latent_distances) == 1 and evaluation._latent_distances[0] > 0
         data = np.load(tmp_path / "evaluations.npz")
         assert data["final_angle_difference"].shape == (1, 1)
         events = b"".join(p.read_bytes() for p in (tmp_path / "tb").rglob("events.out.tfevents.*"))
@@ -464,6 +497,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
 
 
 TINY = [
+    "--final-eval-episodes", "2",
     "-params",
     "policy_kwargs:dict(net_arch=[16,16])",
     "learning_starts:150",

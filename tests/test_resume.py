@@ -17,6 +17,7 @@ from cli_helpers import run_cli as _run_cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 TINY = [
+    "--final-eval-episodes", "2",
     "--variant", "cpu", "--num-threads", "1", "--eval-freq", "-1", "--verbose", "0",
     "-params",
     "policy_kwargs:dict(net_arch=[16,16])",

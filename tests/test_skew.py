@@ -6,10 +6,12 @@ import pytest
 from sb3_skewfit.skew import (
     SIRSampler,
     check_alpha,
+    count_unusable,
     effective_sample_size,
     skew_iterate,
     skew_log_weights,
     skew_weights,
+    total_variation,
     weight_entropy,
 )
 
@@ -47,6 +49,32 @@ def test_weights_finite_and_normalised_for_any_range(span, alpha):
 def test_non_finite_log_density_is_handled():
     w = skew_weights(np.array([-np.inf, 0.0, -1.0, np.nan]), alpha=-1.0)
     assert np.all(np.isfinite(w)) and w.sum() == pytest.approx(1.0)
+
+
+def test_nan_and_inf_log_densities_are_never_favourites():
+    log_q = np.array([0.0, -1.0, -2.0, np.nan, np.inf, -np.inf])
+    w = skew_weights(log_q, alpha=-1.0)
+    finite_w = skew_weights(np.array([0.0, -1.0, -2.0]), alpha=-1.0)
+    # NaN (no estimate) and +inf (infinite density: q^alpha -> 0) get no weight at all.
+    assert w[3] == 0.0 and w[4] == 0.0
+    # -inf (zero density) is the strongest pull, bounded at the smallest finite log density's weight.
+    assert w[5] == pytest.approx(w[2]) and w[5] == w.max()
+    np.testing.assert_allclose(w[:3] / w[:3].sum(), finite_w)
+    assert w.sum() == pytest.approx(1.0) and np.all(np.isfinite(w))
+    assert count_unusable(log_q) == 2
+    # Nothing usable: uniform rather than a favourite.
+    np.testing.assert_allclose(skew_weights(np.array([np.nan, np.inf]), -1.0), [0.5, 0.5])
+    np.testing.assert_allclose(skew_weights(np.array([-np.inf, -np.inf, np.nan]), -1.0), [0.5, 0.5, 0.0])
+
+
+def test_total_variation():
+    assert total_variation([1, 0], [0, 1]) == pytest.approx(1.0)
+    assert total_variation([1, 1, 2], [2, 2, 4]) == pytest.approx(0.0)
+    assert total_variation([0.5, 0.5], [0.75, 0.25]) == pytest.approx(0.25)
+    with pytest.raises(ValueError, match="one size"):
+        total_variation([1, 0], [1, 0, 0])
+    with pytest.raises(ValueError, match="non-negative"):
+        total_variation([1, np.nan], [1, 0])
 
 
 @pytest.mark.parametrize("bad", [0.5, float("nan"), "a", None])

@@ -13,6 +13,7 @@ cv2 = pytest.importorskip("cv2")
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 TINY = [
+    "--final-eval-episodes", "2",
     "--variant", "cpu", "--num-threads", "1", "--eval-freq", "-1", "--verbose", "0",
     "-params", "policy_kwargs:dict(net_arch=[16,16])", "learning_starts:150", "batch_size:32",
     "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=3)], "

@@ -20,11 +20,21 @@
 # a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
 
 SkewFit/FourRooms-v0: &four_rooms
-  n_timesteps: 30000               # not in the paper: enough for coverage to separate on a laptop
+  n_timesteps: 30000               # not in the paper: what the main job affords on two CPU cores
+  env_kwargs:
+    # Not in the paper (it gives no Four Rooms RL reward): -1 until within the 0.5 success radius.
+    # With the env's dense -distance the policy settled at the wall nearest a goal in the far room
+    # (SAC + HER, 20K steps: far-room success 0.22 dense vs 0.43 sparse; benchmarks/RESULTS.md).
+    reward_type: sparse
   policy: MultiInputPolicy
-  policy_kwargs: "dict(net_arch=[400, 300])"   # C.3 / Table 2: [400, 300] ReLU policy and Q
+  # Deviation: [256, 256] instead of Table 2's [400, 300] (1.5x faster steps); inputs mapped from
+  # the [-10, 10]^2 bounds onto [-1, 1] (fixed, not a running normaliser; not in the paper).
+  policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
   learning_rate: !!float 1e-3      # the 2019 code's SAC learning rate
-  gamma: 0.99                      # Table 2
+  gamma: 0.95                      # deviation from Table 2's 0.99: a 20-step episode solved in 1-3 steps
+  # Not in the paper: SAC's default target entropy -dim(A) = -2 kept the policy too noisy for the
+  # 0.5 success radius (median final distance 0.45 vs 0.30 at 10K steps, SAC + HER).
+  target_entropy: -6.0
   batch_size: 256                  # deviation: Table 2's 1024 is for the visual tasks; 256 keeps CPU runs short
   buffer_size: 100000              # Table 2
   learning_starts: 1000            # deviation: C.3 delays 10K steps for the visual tasks; Four Rooms needs less
@@ -39,7 +49,9 @@ SkewFit/FourRooms-v0: &four_rooms
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:
-        schedule: four_rooms       # C.2: batches of 256, 1000 batches per training, every 1000 steps
+        # C.2: batches of 256, 1000 batches per training, every 1000 steps; after the first (MLE)
+        # training each batch is half uniform, half p_skewed (Alg. 2 l. 29-30).
+        schedule: four_rooms
         model_class: mlp
         vae_kwargs:                # C.2: [400, 300] ReLU encoder/decoder, latent 8, fixed-variance Gaussian decoder
           latent_dim: 8

@@ -49,6 +49,8 @@ DEFAULT_NOISE_STD = 0.0605
 # Default doorway centres (left, right, bottom, top), off-centre as in Sutton et al.'s rooms; all
 # multiples of 0.25 so the door edges are exact in float32.
 DEFAULT_DOOR_CENTERS = (-5.5, 3.5, -4.0, 6.0)
+# Rewards: "dense" = -distance, "sparse" = -1 outside the success radius, 0 inside.
+REWARD_TYPES = ("dense", "sparse")
 # How far wall boxes touching the arena boundary extend beyond it.
 _OUTSIDE_EXTENSION = 1.0
 
@@ -386,13 +388,15 @@ class FourRoomsEnv(gym.Env):
     Observation ``{"observation", "achieved_goal", "desired_goal"}``, each a 2D position in
     ``[-10, 10]^2`` (``achieved_goal == observation``). The action is the TARGET POSITION divided
     by 10 (``target = 10 * action``, action in ``[-1, 1]^2``). Reward: negative Euclidean distance
-    to the goal. Episodes never terminate; the registered ``SkewFit/FourRooms-v0`` truncates after
-    20 steps.
+    to the goal (``reward_type="dense"``), or -1 until the goal is within ``distance_threshold`` and
+    0 there (``"sparse"``, as Gymnasium-Robotics' goal envs). Episodes never terminate; the
+    registered ``SkewFit/FourRooms-v0`` truncates after 20 steps.
 
     :param walls: wall boxes ``(W, 4)`` ``[x_min, y_min, x_max, y_max]``; ``None`` for
         :func:`four_rooms_walls`, ``[]`` for an open room.
     :param noise_std: std of the Gaussian change in position after the teleport (App. D: 0.0605).
     :param distance_threshold: ``info["is_success"]`` is ``distance < distance_threshold``.
+    :param reward_type: ``"dense"`` (negative distance) or ``"sparse"`` (``-1`` unless successful).
     :param start_center: centre of the start box (App. C.2: bottom-left corner).
     :param start_radius: half-width of the square start box; starts are uniform in it.
     :param render_mode: ``None`` or ``"rgb_array"``.
@@ -406,6 +410,7 @@ class FourRoomsEnv(gym.Env):
         walls=None,
         noise_std: float = DEFAULT_NOISE_STD,
         distance_threshold: float = 0.5,
+        reward_type: str = "dense",
         start_center: tuple[float, float] = (-8.5, -8.5),
         start_radius: float = 0.5,
         render_mode: str | None = None,
@@ -417,6 +422,9 @@ class FourRoomsEnv(gym.Env):
         self.walls = four_rooms_walls() if walls is None else _as_walls(walls)
         self.noise_std = _check_noise_std(noise_std)
         self.distance_threshold = _check_number("distance_threshold", distance_threshold, positive=True)
+        if reward_type not in REWARD_TYPES:
+            raise ValueError(f"reward_type must be one of {REWARD_TYPES}, got {reward_type!r}")
+        self.reward_type = reward_type
         self.start_radius = _check_number("start_radius", start_radius, positive=False)
         center = np.asarray(start_center, dtype=np.float64)
         if center.shape != (2,) or not np.all(np.isfinite(center)):
@@ -501,10 +509,15 @@ class FourRoomsEnv(gym.Env):
         return obs, reward, False, False, info
 
     def compute_reward(self, achieved_goal, desired_goal, info) -> np.ndarray | np.float32:
-        """Negative Euclidean distance over the last axis; float32 scalar or ``(B,)``."""
+        """Negative Euclidean distance over the last axis (dense), or -1 / 0 for outside / inside
+        ``distance_threshold`` (sparse); float32 scalar or ``(B,)``."""
         a = np.asarray(achieved_goal, dtype=np.float64)
         d = np.asarray(desired_goal, dtype=np.float64)
-        reward = -np.linalg.norm(a - d, axis=-1).astype(np.float32)
+        distance = np.linalg.norm(a - d, axis=-1)
+        if self.reward_type == "sparse":
+            reward = -(distance >= self.distance_threshold).astype(np.float32)
+        else:
+            reward = -distance.astype(np.float32)
         return reward if reward.ndim else np.float32(reward)
 
     def compute_terminated(self, achieved_goal, desired_goal, info) -> np.ndarray | bool:
