@@ -38,8 +38,11 @@ class BoundedCombinedExtractor(BaseFeaturesExtractor):
             low = np.asarray(subspace.low, dtype=np.float64).reshape(-1)
             high = np.asarray(subspace.high, dtype=np.float64).reshape(-1)
             bounded = np.isfinite(low) & np.isfinite(high) & (high > low)
-            centers.append(np.where(bounded, (high + low) / 2.0, 0.0))
-            half_ranges.append(np.where(bounded, (high - low) / 2.0, 1.0))
+            center, half_range = np.zeros_like(low), np.ones_like(low)
+            center[bounded] = (high[bounded] + low[bounded]) / 2.0
+            half_range[bounded] = (high[bounded] - low[bounded]) / 2.0
+            centers.append(center)
+            half_ranges.append(half_range)
             total += get_flattened_obs_dim(subspace)
         super().__init__(observation_space, features_dim=total)
         self.keys = list(observation_space.spaces)

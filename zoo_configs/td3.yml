@@ -21,11 +21,15 @@
 # a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
 
 SkewFit/FourRooms-v0: &four_rooms
-  n_timesteps: 30000               # not in the paper: enough for coverage to separate on a laptop
+  n_timesteps: 30000               # not in the paper: what the main job affords on two CPU cores
+  env_kwargs:
+    reward_type: sparse            # the task as the SAC entry defines it (see sac.yml; not in the paper)
   policy: MultiInputPolicy
-  policy_kwargs: "dict(net_arch=[400, 300])"   # C.3 / Table 2: [400, 300] ReLU policy and Q
+  # As the SAC entry (not tuned for TD3): [256, 256] instead of Table 2's [400, 300], inputs mapped
+  # from the [-10, 10]^2 bounds onto [-1, 1].
+  policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
   learning_rate: !!float 1e-3      # the 2019 code's learning rate
-  gamma: 0.99                      # Table 2
+  gamma: 0.95                      # as the SAC entry: a 20-step episode solved in 1-3 steps (Table 2: 0.99)
   batch_size: 256                  # deviation: Table 2's 1024 is for the visual tasks; 256 keeps CPU runs short
   buffer_size: 100000              # Table 2
   learning_starts: 1000            # deviation: C.3 delays 10K steps for the visual tasks; Four Rooms needs less

@@ -1,0 +1,90 @@
+"""Is p_skewed density or Monte-Carlo noise? Skew-Fit's goal distribution during RL on Four Rooms.
+
+SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml), once with the VAE
+fine-tuned on p_skewed samples alone after the MLE phase (``uniform_fraction=0``, how the package
+trained it before) and once as Alg. 2 l. 29-30 (half uniform, half p_skewed per batch, the default).
+At every VAE update it records what the buffer logs as ``skew/*`` and ``goals/*``:
+
+- ``ess_fraction``: effective sample size of p_skewed / number of stored states;
+- ``stability_tv``: total variation between p_skewed under two independent log q estimates of the
+  same VAE (on 1024 random slots): 0 = the skew is density, 1 = it is noise;
+- ``log_density_noise``: mean |delta log q| of those two estimates (nats);
+- ``skewed_entropy`` / ``visited_entropy``: normalised grid entropy of p_skewed goals / stored states.
+
+Usage: python benchmarks/bench_skew_stability.py --steps 8000 --seeds 0 1 --jobs 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5}
+KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
+
+
+def run(mode: str, seed: int, steps: int) -> dict:
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit import ExplorationGoalVecEnv, SkewFitReplayBuffer, VAETrainingCallback
+    from sb3_skewfit.policies import BoundedCombinedExtractor
+
+    th.set_num_threads(1)
+    env = ExplorationGoalVecEnv(
+        make_vec_env("SkewFit/FourRooms-v0", seed=seed, env_kwargs=dict(reward_type="sparse")), source="skewed"
+    )
+    # The values of the SkewFit/FourRooms-v0 entry of zoo_configs/sac.yml.
+    model = SAC(
+        "MultiInputPolicy", env, learning_rate=1e-3, gamma=0.95, target_entropy=-6.0, batch_size=256,
+        buffer_size=100_000, learning_starts=1000, seed=seed,
+        policy_kwargs=dict(net_arch=[256, 256], features_extractor_class=BoundedCombinedExtractor),
+        replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
+    )
+    fraction = MODES[mode]
+    schedule = [
+        {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
+        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": fraction},
+    ]
+    callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1))
+    start = time.time()
+    model.learn(steps, callback=callback)
+    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=8000)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", default="benchmarks/results/skew_stability_four_rooms.json")
+    args = parser.parse_args()
+    runs = [(m, s) for m in MODES for s in args.seeds]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs)))
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    with open(args.out, "w") as f:
+        json.dump({"args": vars(args), "results": results}, f, indent=1)
+    print(f"SAC + Skew-Fit on SkewFit/FourRooms-v0, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
+          "mean over updates and seeds (min - max over updates)\n")
+    print("| VAE training after the MLE phase | " + " | ".join(k.split("/")[1] for k in KEYS) + " |")
+    print("|---|" + "---|" * len(KEYS))
+    for mode in MODES:
+        rows = [h for r in results if r["mode"] == mode for h in r["history"]]
+        cells = []
+        for k in KEYS:
+            v = np.array([h[k] for h in rows if h[k] is not None], dtype=float)
+            cells.append(f"{v.mean():.3f} ({v.min():.3f} - {v.max():.3f})" if v.size else "-")
+        print(f"| {mode} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
