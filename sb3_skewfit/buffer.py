@@ -58,6 +58,7 @@ from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
 from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
+from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import LOG_PROB_PRECISIONS
 from sb3_skewfit.skew import (
     SIRSampler,
@@ -207,8 +208,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         variation between p_skewed restricted to those slots under the two estimates (0: the skew
         is density, not Monte-Carlo noise; 1: it is noise), and ``log_density_noise``, their mean
         absolute difference in nats. 0 disables it
-    :param seed: seed of the SIR random generator; None draws one from numpy's global RNG (which
-        SB3 seeds from the model's seed before it builds the buffer)
+    :param seed: seed of the SIR random generator; None derives one from the state of numpy's
+        global RNG (which SB3 seeds from the model's seed before it builds the buffer) without
+        drawing from it (:func:`~sb3_skewfit.seeding.make_generator`)
     :param frame_keys: keys stored once per transition in a :class:`~sb3_skewfit.frame_store.FrameStore`
         (exactly, about 1 frame per transition instead of 2 per key): ``"auto"`` (uint8 images of
         rank 3 among observation / achieved_goal / desired_goal), a list of keys, or None (all keys
@@ -330,9 +332,9 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         if isinstance(stability_samples, bool) or not isinstance(stability_samples, (int, np.integer)) or stability_samples < 0:
             raise ValueError(f"stability_samples must be an integer >= 0 (0 disables the diagnostic), got {stability_samples!r}")
         self.stability_samples = int(stability_samples)
-        if seed is None:
-            seed = int(np.random.randint(0, 2**31 - 1))
-        self.rng = np.random.default_rng(seed)
+        # Never a draw from numpy's global generator: HER-configured, this buffer must reproduce
+        # HerReplayBuffer's run under the same model seed exactly.
+        self.rng = make_generator(seed)
 
         # log q(s') per slot (NaN: not estimated since the slot was written).
         self.log_density = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float64)

@@ -4,7 +4,7 @@ Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
 runs rl_zoo3's training with ``zoo_configs/<algo>.yml``, with a progress bar (``--no-progress``
-turns it off), then evaluates the trained policy on the env's own goals
+turns it off) and one torch thread unless ``--num-threads N`` says otherwise, then evaluates the trained policy on the env's own goals
 (``--final-eval-episodes N``, 100 by default, 0 skips it): it prints the success rate and the final
 distances and writes them to ``final_evaluation.json`` in the run folder. A config file holds one entry per env id
 (the Skew-Fit configuration) and variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
@@ -284,6 +284,10 @@ def cmd_train(argv: list[str]) -> None:
         raise CLIError(f"--final-eval-episodes must be >= 0 (0 skips the final evaluation), got {args.final_eval_episodes}")
     if not args.no_progress and not any(a in ("-P", "--progress") for a in rest):
         rest = [*rest, "--progress"]
+    if not any(a == "--num-threads" or a.startswith("--num-threads=") for a in rest):
+        # One torch thread: these small-batch networks ran 5x slower with torch's default of one
+        # thread per core on a 2-core machine (threads fight over the cores with the env and VAE).
+        rest = [*rest, "--num-threads", "1"]
     if args.help:
         print(__doc__)
         print("rl_zoo3 flags:\n")

@@ -2,7 +2,8 @@
 
 :class:`ExplorationGoalVecEnv` replaces the env's own goal at every episode start with one drawn
 from p_skewed over the replay buffer (Skew-Fit) or from the generative model q_phi^G (RIG), and
-recomputes the rewards against it. It needs a goal sampler (the
+recomputes the rewards, and ``info["is_success"]``, against it (the env's own verdict on its own
+goal is kept as ``info["env_goal_is_success"]``). It needs a goal sampler (the
 :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`), attached by the
 :class:`~sb3_skewfit.callbacks.VAETrainingCallback` at the start of training; until then, and
 always in evaluation envs (no sampler attached), the env's own goals pass through unchanged.
@@ -49,6 +50,7 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         self.n_exploration_goals = 0
         self.steps_since_reset = 0  # env steps since the last reset() (all envs step together)
         self._obs: dict[str, np.ndarray] | None = None  # the last observation returned
+        self._has_success: bool | None = None  # whether the env offers compute_success
 
     def attach(self, sampler: GoalSampler, source: str | None = None) -> None:
         """Start drawing exploration goals from ``sampler`` (from the next episode start on)."""
@@ -84,6 +86,23 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         rewards = self.venv.env_method("compute_reward", achieved, desired, infos, indices=[0])[0]
         return np.asarray(rewards, dtype=np.float32).reshape(-1)
 
+    def _score_success(self, achieved: np.ndarray, infos: list[dict[str, Any]]) -> None:
+        """``is_success`` against the exploration goal, so SB3's ``rollout/success_rate`` measures the
+        goal the episode was given; the env's own is kept as ``env_goal_is_success``. An env without
+        ``compute_success(achieved_goal, desired_goal, info)`` reports no ``is_success``."""
+        if self._has_success is None:
+            self._has_success = bool(self.venv.has_attr("compute_success"))
+        success = None
+        if self._has_success:
+            success = np.asarray(
+                self.venv.env_method("compute_success", achieved, self.goals, infos, indices=[0])[0], dtype=np.float64
+            ).reshape(-1)
+        for i, info in enumerate(infos):
+            if "is_success" in info:
+                info["env_goal_is_success"] = info.pop("is_success")
+            if success is not None:
+                info["is_success"] = float(success[i])
+
     def _start_episodes(self, obs: dict[str, np.ndarray], env_indices: np.ndarray) -> None:
         """Choose the goals of the episodes starting in ``env_indices`` (Alg. 2 l. 5-6) and write
         the current goals into ``obs``; ``self.goals`` stays None while the env's own goals serve."""
@@ -108,8 +127,11 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
                     achieved[i] = terminal["achieved_goal"]
                     terminal["desired_goal"] = self.goals[i].copy()
             rewards = self._compute_reward(achieved, self.goals, [dict(info) for info in infos])
+            exploring = self.sampler is not None and self.source != "env"
             for info in infos:
-                info["exploration_goal"] = self.sampler is not None and self.source != "env"
+                info["exploration_goal"] = exploring
+            if exploring:
+                self._score_success(achieved, infos)
         self._start_episodes(obs, np.flatnonzero(dones))
         self.steps_since_reset += 1
         self._obs = obs

@@ -37,6 +37,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
 from sb3_skewfit.exploration import ExplorationGoalVecEnv
+from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import ConvVAE, load_vae
 
 FRAMES_INFO_KEY = "frames"
@@ -72,7 +73,8 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
     :param vae: a VAE to use instead of building one (its ``latent_dim`` must match)
     :param vae_kwargs: more keyword arguments of :class:`~sb3_skewfit.vae.ConvVAE`
     :param device: torch device of the VAE (``"auto"``: CUDA if available)
-    :param seed: seed of the prior-goal generator; None draws one from numpy's global RNG
+    :param seed: seed of the prior-goal generator; None derives one from the state of numpy's
+        global RNG without drawing from it
     """
 
     def __init__(
@@ -112,7 +114,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         self.latent_dim = self.vae.latent_dim
         latent = spaces.Box(-np.inf, np.inf, shape=(self.latent_dim,), dtype=np.float32)
         self.observation_space = spaces.Dict({"observation": latent, "achieved_goal": latent, "desired_goal": latent})
-        self.rng = np.random.default_rng(int(np.random.randint(0, 2**31 - 1)) if seed is None else seed)
+        self.rng = make_generator(seed)  # never a draw from numpy's global stream
         self.frames: np.ndarray | None = None  # frame of the current state s_t per env
         self.goal_frames: np.ndarray | None = None  # frame of each env's current goal
         self._next_goals: tuple[np.ndarray, np.ndarray] | None = None  # goals of episodes starting now

@@ -275,3 +275,33 @@ def test_max_weight_ratio_truncates_p_skewed():
     assert p.sum() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="max_weight_ratio"):
         make_buffer(max_weight_ratio=0.5)
+
+
+@pytest.mark.parametrize("algo", [SAC, TD3])
+def test_learn_reproduces_her_replay_buffer_end_to_end(algo):
+    """SkewFitReplayBuffer in HER configuration, under model.learn with the model's seed, ends with
+    exactly the parameters HerReplayBuffer gives (no draw from numpy's global stream of its own)."""
+
+    def trained(buffer_class, kwargs):
+        env = make_venv()
+        model = algo("MultiInputPolicy", env, replay_buffer_class=buffer_class, replay_buffer_kwargs=kwargs,
+                     learning_starts=20, batch_size=16, buffer_size=500, policy_kwargs=dict(net_arch=[8]), seed=3)
+        model.learn(120)
+        return th.cat([p.detach().flatten() for p in model.policy.parameters()])
+
+    her = trained(HerReplayBuffer, dict(n_sampled_goal=4, goal_selection_strategy="future"))
+    skew = trained(SkewFitReplayBuffer, dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8,
+                                             skewed_goal_fraction=0.0, prior_goal_fraction=0.0))
+    assert th.equal(her, skew)
+
+
+def test_unseeded_buffer_leaves_the_global_stream_alone():
+    np.random.seed(5)
+    expected = np.random.random(3)
+    np.random.seed(5)
+    a, _ = make_buffer()
+    assert np.array_equal(np.random.random(3), expected)
+    # Its private stream still follows the global seed: two runs with one seed agree.
+    np.random.seed(5)
+    b, _ = make_buffer()
+    assert a.rng.integers(0, 2**31, 4).tolist() == b.rng.integers(0, 2**31, 4).tolist()

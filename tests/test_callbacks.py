@@ -87,6 +87,26 @@ def test_exploration_goals_replace_env_goals_and_rewards():
     assert seen_done and venv.n_exploration_goals >= 4
 
 
+def test_success_follows_the_exploration_goal():
+    # Goal (3, -8) is in the start room: action (0.3, -0.8) reaches it (noise 0.06 << radius 0.5).
+    venv = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=2, seed=0), source="skewed")
+    venv.attach(_FixedGoals([-3.0, -8.0]))
+    obs = venv.reset()
+    env = venv.venv.envs[0].unwrapped
+    for _ in range(3):
+        obs, _, _, infos = venv.step(np.array([[-0.3, -0.8], [0.9, 0.9]], dtype=np.float32))
+        for i, info in enumerate(infos):
+            own = env.compute_success(obs["achieved_goal"][i], venv.venv.envs[i].unwrapped._goal, None)
+            assert info["is_success"] == float(np.linalg.norm(obs["achieved_goal"][i] - [-3.0, -8.0]) < 0.5)
+            assert info["env_goal_is_success"] == own  # the env's verdict on its own goal, renamed
+    assert infos[0]["is_success"] == 1.0 and infos[1]["is_success"] == 0.0
+    # Without a sampler (evaluation) the env's own is_success passes through untouched.
+    plain = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=1, seed=0), source="skewed")
+    plain.reset()
+    _, _, _, infos = plain.step(np.zeros((1, 2), dtype=np.float32))
+    assert "is_success" in infos[0] and "env_goal_is_success" not in infos[0]
+
+
 def test_restart_goals_only_at_episode_start():
     venv = ExplorationGoalVecEnv(make_vec_env("SkewFit/FourRooms-v0", n_envs=2, seed=0), source="skewed")
     obs = venv.reset()

@@ -251,3 +251,16 @@ def test_dummy_vec_env_state():
         obs, rewards, dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
     assert "puck_distance" in infos[0]
     vec.close()
+
+
+@pytest.mark.parametrize("env_id", STATE_IDS)
+def test_compute_success_agrees_with_info(env_id):
+    # ExplorationGoalVecEnv scores is_success against exploration goals with compute_success.
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    for _ in range(5):
+        obs, _, _, _, info = env.step(env.action_space.sample())
+        own = env.unwrapped.compute_success(obs["achieved_goal"], obs["desired_goal"], info)
+        assert float(own) == float(info["is_success"])
+    batch = env.unwrapped.compute_success(np.stack([obs["achieved_goal"]] * 3), np.stack([obs["achieved_goal"]] * 3), None)
+    np.testing.assert_array_equal(np.asarray(batch, dtype=float), [1.0, 1.0, 1.0])  # a state reaches itself

@@ -113,6 +113,11 @@ class AntGoalEnv(AntEnv):
         diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
         return -self.reward_scale * np.linalg.norm(diff, axis=-1)
 
+    def compute_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        """``info["is_success"]`` for any goal pair: 2D distance below ``success_threshold``."""
+        diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
+        return (np.linalg.norm(diff, axis=-1) < self.success_threshold).astype(np.float64)
+
     def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Always ``False``: episodes end by the time limit only."""
         return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)

@@ -520,6 +520,13 @@ class FourRoomsEnv(gym.Env):
             reward = -distance.astype(np.float32)
         return reward if reward.ndim else np.float32(reward)
 
+    def compute_success(self, achieved_goal, desired_goal, info) -> np.ndarray | bool:
+        """``info["is_success"]`` for any goal pair: distance below ``distance_threshold``."""
+        a = np.asarray(achieved_goal, dtype=np.float64)
+        d = np.asarray(desired_goal, dtype=np.float64)
+        success = np.linalg.norm(a - d, axis=-1) < self.distance_threshold
+        return success if success.ndim else bool(success)
+
     def compute_terminated(self, achieved_goal, desired_goal, info) -> np.ndarray | bool:
         """Never terminates (App. D tasks run for a fixed horizon)."""
         shape = np.broadcast_shapes(np.shape(achieved_goal), np.shape(desired_goal))[:-1]

@@ -776,6 +776,12 @@ class TabletopGoalEnv(gym.Env):
             return -metric
         return -(metric > self.success_threshold).astype(np.float64)
 
+    def compute_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
+        """``info["is_success"]`` for goal vectors with any batch dimensions: the task metric below
+        ``success_threshold``; shape ``(...)``, float as in ``info``."""
+        metric = self.goal_metrics(np.asarray(achieved_goal, dtype=np.float64), np.asarray(desired_goal, dtype=np.float64))
+        return (np.asarray(metric[self.metric_name]) < self.success_threshold).astype(np.float64)
+
     def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Always ``False``: episodes end by the time limit only."""
         return np.zeros(np.shape(achieved_goal)[:-1], dtype=bool)
