@@ -142,7 +142,11 @@ def _env_episode_length(env: VecEnv | None) -> int | None:
     if env is None:
         return None
     for name in ("spec", "_max_episode_steps", "max_steps"):
+        # has_attr first: get_attr of a missing attribute raises inside a SubprocVecEnv worker,
+        # which kills it (the next reset then fails with BrokenPipeError).
         try:
+            if not env.has_attr(name):
+                continue
             value = env.get_attr(name, indices=[0])[0]
         except Exception:
             continue

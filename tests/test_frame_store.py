@@ -465,3 +465,21 @@ def test_episode_longer_than_the_ring_is_dropped():
     # HerReplayBuffer keeps such episodes (their first slots overwritten); they are dropped here.
     assert (her.ep_length > 0).any() and not (skew.ep_length > 0).any()
     assert skew.n_episodes_lost == 2
+
+
+def test_subproc_image_env_without_time_limit_keeps_its_workers():
+    # BitFlippingEnv(image_obs_space=True) has no registered TimeLimit: asking a worker for a missing
+    # attribute used to kill it, and the next reset failed with BrokenPipeError.
+    from stable_baselines3.common.envs import BitFlippingEnv
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    from sb3_skewfit.buffer import SkewFitReplayBuffer
+
+    venv = SubprocVecEnv([lambda: BitFlippingEnv(n_bits=4, image_obs_space=True, max_steps=5)] * 2, start_method="spawn")
+    try:
+        buffer = SkewFitReplayBuffer(100, venv.observation_space, venv.action_space, env=venv, n_envs=2)
+        assert buffer.frames is not None
+        venv.reset()
+        venv.step(np.array([venv.action_space.sample() for _ in range(2)]))
+    finally:
+        venv.close()
