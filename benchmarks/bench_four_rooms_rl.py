@@ -134,7 +134,8 @@ def main() -> None:
         if m not in METHODS:
             parser.error(f"--methods: unknown method {m!r}, use {list(METHODS)}")
     os.makedirs(args.out, exist_ok=True)
-    runs = [(m, s) for m in args.methods for s in args.seeds]
+    # Seed-major order: an interrupted sweep has comparable seeds of every method.
+    runs = [(m, s) for s in args.seeds for m in args.methods]
     start = time.time()
     with ThreadPoolExecutor(args.jobs) as pool:
         finished = list(pool.map(lambda ms: run(args, *ms), runs))
