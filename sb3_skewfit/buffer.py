@@ -185,8 +185,10 @@ def _check_latent_space(observation_space: spaces.Space, env: VecEnv | None, fra
 class SkewFitReplayBuffer(HerReplayBuffer):
     """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
 
-    Takes every argument of :class:`~stable_baselines3.HerReplayBuffer` (``n_sampled_goal`` is kept
-    for signature compatibility; the goal mix is set by the four fractions below), plus:
+    Takes every argument of :class:`~stable_baselines3.HerReplayBuffer`, plus the ones below. The
+    goal mix is set by the four fractions; ``n_sampled_goal`` must stay at its default 4 (any other
+    value is refused rather than ignored: HER's ``n_sampled_goal=k`` is ``rollout_goal_fraction =
+    1/(k+1), future_goal_fraction = k/(k+1)`` and the other two 0).
 
     :param alpha: skew exponent, <= 0 (-1 in the paper; 0 is MLE / RIG)
     :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2)
@@ -277,6 +279,12 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         prior_goal_distribution: str = "standard",
     ):
         self.alpha = check_alpha(alpha)
+        if n_sampled_goal != 4:
+            raise ValueError(
+                f"SkewFitReplayBuffer sets its goal mix with the goal fractions, not n_sampled_goal={n_sampled_goal!r}: "
+                f"for HER's mix pass rollout_goal_fraction=1/({n_sampled_goal}+1), future_goal_fraction={n_sampled_goal}/"
+                f"({n_sampled_goal}+1), skewed_goal_fraction=0, prior_goal_fraction=0"
+            )
         if max_weight_ratio is not None and not float(max_weight_ratio) >= 1.0:
             raise ValueError(f"max_weight_ratio must be None or >= 1 (1 = uniform), got {max_weight_ratio!r}")
         self.max_weight_ratio = None if max_weight_ratio is None else float(max_weight_ratio)

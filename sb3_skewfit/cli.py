@@ -277,9 +277,14 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--env", default=DEFAULT_ENV)
     pre.add_argument("--variant", default=None)
     pre.add_argument("--final-eval-episodes", type=int, default=100)
+    pre.add_argument("-n", "--n-timesteps", type=int, default=-1)
     pre.add_argument("--no-progress", action="store_true")
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
+    if args.n_timesteps == 0 or args.n_timesteps < -1:
+        raise CLIError(f"-n must be a number of env steps >= 1 (or left out for the config's n_timesteps), got {args.n_timesteps}")
+    if args.n_timesteps != -1:
+        rest = [*rest, "-n", str(args.n_timesteps)]
     if args.final_eval_episodes < 0:
         raise CLIError(f"--final-eval-episodes must be >= 0 (0 skips the final evaluation), got {args.final_eval_episodes}")
     if not args.no_progress and not any(a in ("-P", "--progress") for a in rest):
@@ -446,10 +451,17 @@ def main(argv: list[str] | None = None) -> None:
     except CLIError as e:
         print(f"sb3_skewfit {command}: error: {e}", file=sys.stderr)
         sys.exit(2)
-    except (ValueError, FileNotFoundError, TypeError, KeyError) as e:
+    except (ValueError, FileNotFoundError, TypeError, KeyError, NameError, SyntaxError, AttributeError, ImportError) as e:
+        # NameError / SyntaxError: a -params or config value that is not Python (learning_starts:abc);
+        # AttributeError / ImportError: a config naming a class that does not exist.
         if os.environ.get("SB3_SKEWFIT_DEBUG"):
             raise
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if isinstance(e, (NameError, SyntaxError)):
+            message += (" (in a -params or config value: a misspelt class name, or a string without quotes;"
+                        " values are Python expressions: numbers, 'quoted strings', dict(...))")
+        elif isinstance(e, (AttributeError, ImportError)):
+            message += " (check the class and module names in the config and -params)"
         print(f"sb3_skewfit {command}: error: {message} (set SB3_SKEWFIT_DEBUG=1 for the traceback)", file=sys.stderr)
         sys.exit(2)
 

@@ -214,6 +214,7 @@ def test_sampling_before_first_episode_raises():
         (dict(density_estimator="mc"), "density_estimator"),
         (dict(n_importance_samples=0), "n_importance_samples"),
         (dict(stability_samples=-1), "stability_samples"),
+        (dict(n_sampled_goal=8), "not n_sampled_goal=8: for HER's mix pass rollout_goal_fraction=1/\\(8\\+1\\)"),
     ],
 )
 def test_bad_arguments(kwargs, match):

@@ -75,6 +75,12 @@ def test_bundled_configs_are_installed():
         (["fly"], "unknown command 'fly'"),
         (["oracle", "--alpha", "1"], "alpha"),
         (["train", "--final-eval-episodes", "-1"], "--final-eval-episodes must be >= 0"),
+        (["train", "-n", "0"], "-n must be a number of env steps >= 1"),
+        (["train", "-n", "-5"], "-n must be a number of env steps >= 1"),
+        (["train", "-n", "50", "-params", "learning_starts:abc"], "a string without quotes"),
+        (["train", "-n", "50", "-params", "replay_buffer_class:SkewFitReplayBufferX"], "SkewFitReplayBufferX"),
+        (["train", "-n", "50", "-params",
+          "callback:[{'sb3_skewfit.callbacks.VAETrainingCallbackX': dict()}]"], "VAETrainingCallbackX"),
     ],
 )
 def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
