@@ -51,6 +51,8 @@ class OracleConfig:
 
     env_id: str = "SkewFit/FourRooms-v0"
     """gymnasium id of the environment; its walls, noise and start come from the env's defaults"""
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
+    """keyword arguments of the env, e.g. ``{"walls": "serpentine"}`` (a map of WALL_MAPS or boxes)"""
     alpha: float = -1.0
     """skew exponent of Eq. 3, <= 0: -1 is Skew-Fit, 0 is maximum likelihood (no skew)"""
     iterations: int = 40
@@ -164,7 +166,7 @@ def run_oracle(config: OracleConfig) -> dict:
     torch.manual_seed(config.seed)
 
     # The env's own constructor defaults: walls, noise std 0.0605 and start (App. D).
-    env = gym.make(config.env_id).unwrapped
+    env = gym.make(config.env_id, **config.env_kwargs).unwrapped
     walls, low, high = env.walls, env.low, env.high
     mask = free_cell_mask(walls, low, high, config.bins)
     max_nats = math.log(int(mask.sum()))
@@ -386,7 +388,7 @@ def parse_args(argv: list[str]) -> tuple[OracleConfig, list[float], str | None, 
     parser.add_argument("--output", default=None, help="JSON file for the results")
     parser.add_argument("--png", default=None, help="PNG file for the entropy curves and heatmaps")
     for f in dataclasses.fields(OracleConfig):
-        if f.name in ("env_id", "alpha", "verbose"):
+        if f.name in ("env_id", "alpha", "verbose", "env_kwargs"):
             continue
         flag = "--" + f.name.replace("_", "-")
         default = getattr(defaults, f.name)
@@ -399,8 +401,11 @@ def parse_args(argv: list[str]) -> tuple[OracleConfig, list[float], str | None, 
                                 help="deviation from the paper (no clipping there): truncate weights at RATIO/N")
         else:
             parser.add_argument(flag, type=type(default), default=default)
+    parser.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
+                        help="env keyword arguments as rl_zoo3's --env-kwargs, e.g. walls:serpentine noise_std:0.1")
     parser.add_argument("--quiet", action="store_true", help="no line per iteration")
     args = vars(parser.parse_args(argv))
+    args["env_kwargs"] = parse_env_kwargs(args["env_kwargs"])
     alphas = [args.pop("alpha"), *args.pop("compare")]
     output, png = args.pop("output"), args.pop("png")
     verbose = not args.pop("quiet")
@@ -409,6 +414,23 @@ def parse_args(argv: list[str]) -> tuple[OracleConfig, list[float], str | None, 
     for a in alphas:
         OracleConfig(alpha=a, verbose=False)  # a clear error for each bad alpha before any run
     return OracleConfig(alpha=alphas[0], verbose=verbose, **args), alphas, output, png
+
+
+def parse_env_kwargs(items: list[str]) -> dict:
+    """``["walls:serpentine", "noise_std:0.1"]`` -> ``{"walls": "serpentine", "noise_std": 0.1}``:
+    each value a Python literal where it parses as one, else the text itself."""
+    import ast
+
+    out = {}
+    for item in items:
+        key, sep, text = item.partition(":")
+        if not sep or not key:
+            raise ValueError(f"--env-kwargs takes KEY:VALUE items, got {item!r}")
+        try:
+            out[key] = ast.literal_eval(text)
+        except (ValueError, SyntaxError):
+            out[key] = text
+    return out
 
 
 def _optional(cast):

@@ -339,3 +339,27 @@ def test_functions_bad_input_raises():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(np.zeros(3))
+
+
+@pytest.mark.parametrize("name", ["four_rooms", "u_shape", "serpentine", "open"])
+def test_named_wall_maps_leave_the_start_free_and_every_room_reachable(name):
+    from sb3_skewfit.envs.four_rooms import named_walls
+
+    env = FourRoomsEnv(walls=name)
+    np.testing.assert_array_equal(env.walls, named_walls(name).reshape(-1, 4))
+    obs, _ = env.reset(seed=0)
+    assert not in_wall(obs["observation"], env.walls)
+    # Random teleports from the start reach every free grid cell's neighbourhood: one connected space.
+    rng = np.random.default_rng(0)
+    pos = np.repeat(obs["observation"][None].astype(np.float64), 2000, axis=0)
+    visited = [pos]
+    for _ in range(150):
+        pos = move_with_walls(pos, rng.uniform(-10, 10, size=pos.shape), env.walls)
+        visited.append(pos)
+    counts = np.histogram2d(*np.concatenate(visited).T, bins=10, range=[[-10, 10], [-10, 10]])[0]
+    assert (counts[env.valid_cell_mask(10)] > 0).all()
+
+
+def test_unknown_wall_map():
+    with pytest.raises(ValueError, match="unknown wall map 'spiral'"):
+        FourRoomsEnv(walls="spiral")

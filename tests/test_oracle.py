@@ -137,3 +137,18 @@ def test_cli_reports_bad_alpha_in_one_line_and_exits_2(capsys):
     assert info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--alpha" in err and "<= 0" in err
+
+
+def test_oracle_takes_a_layout(tmp_path):
+    out = tmp_path / "serpentine.json"
+    main(["--iterations", "1", "--goals-per-iteration", "50", "--vae-batches", "5", "--init-batches", "5",
+          "--batch-size", "32", "--env-kwargs", "walls:serpentine", "--output", str(out), "--quiet"])
+    run = json.loads(out.read_text())["runs"][0]
+    from sb3_skewfit.envs.four_rooms import serpentine_walls
+
+    np.testing.assert_allclose(run["walls"], serpentine_walls())
+    assert run["config"]["env_kwargs"] == {"walls": "serpentine"}
+    config, *_ = parse_args(["--env-kwargs", "walls:u_shape", "noise_std:0.1"])
+    assert config.env_kwargs == {"walls": "u_shape", "noise_std": 0.1}
+    with pytest.raises(ValueError, match="KEY:VALUE"):
+        parse_args(["--env-kwargs", "walls"])

@@ -27,6 +27,8 @@ __all__ = [
     "ACTION_SCALE",
     "WALL_EPS",
     "four_rooms_walls",
+    "WALL_MAPS",
+    "named_walls",
     "in_wall",
     "move_with_walls",
     "project_to_free",
@@ -182,6 +184,39 @@ def four_rooms_walls(
         [-h, c_top + w2, h, ext_hi],
     ]
     return np.asarray(boxes, dtype=np.float64)
+
+
+def u_shape_walls(half_thickness: float = 0.25, gap: float = 4.0) -> np.ndarray:
+    """A U-shaped corridor: one wall down the middle (x = 0) from the top edge to ``gap`` above
+    the bottom edge, so the way from the left half to the right half runs round its lower end."""
+    h, e = float(half_thickness), _OUTSIDE_EXTENSION
+    return np.asarray([[-h, ARENA_LOW + gap, h, ARENA_HIGH + e]], dtype=np.float64)
+
+
+def serpentine_walls(half_thickness: float = 0.25, gap: float = 4.0) -> np.ndarray:
+    """A serpentine corridor: three horizontal walls at y = -5, 0, 5, open by ``gap`` at the right,
+    left and right end in turn, so the way up from the bottom strip zig-zags through all four."""
+    h, e, lo, hi = float(half_thickness), _OUTSIDE_EXTENSION, ARENA_LOW, ARENA_HIGH
+    return np.asarray(
+        [
+            [lo - e, -5.0 - h, hi - gap, -5.0 + h],
+            [lo + gap, -h, hi + e, h],
+            [lo - e, 5.0 - h, hi - gap, 5.0 + h],
+        ],
+        dtype=np.float64,
+    )
+
+
+#: Named wall maps (``FourRoomsEnv(walls="serpentine")``, ``--env-kwargs walls:serpentine``); each
+#: leaves the default start (-8.5, -8.5) free and every free point reachable.
+WALL_MAPS = {"four_rooms": four_rooms_walls, "u_shape": u_shape_walls, "serpentine": serpentine_walls, "open": lambda: np.zeros((0, 4))}
+
+
+def named_walls(name: str) -> np.ndarray:
+    """The wall boxes of a named map of :data:`WALL_MAPS`."""
+    if name not in WALL_MAPS:
+        raise ValueError(f"unknown wall map {name!r}: use one of {sorted(WALL_MAPS)} or an array of boxes (W, 4)")
+    return np.asarray(WALL_MAPS[name](), dtype=np.float64)
 
 
 # --------------------------------------------------------------------------------------------
@@ -392,8 +427,9 @@ class FourRoomsEnv(gym.Env):
     0 there (``"sparse"``, as Gymnasium-Robotics' goal envs). Episodes never terminate; the
     registered ``SkewFit/FourRooms-v0`` truncates after 20 steps.
 
-    :param walls: wall boxes ``(W, 4)`` ``[x_min, y_min, x_max, y_max]``; ``None`` for
-        :func:`four_rooms_walls`, ``[]`` for an open room.
+    :param walls: wall boxes ``(W, 4)`` ``[x_min, y_min, x_max, y_max]``, the name of a map of
+        :data:`WALL_MAPS` (``"four_rooms"``, ``"u_shape"``, ``"serpentine"``, ``"open"``), ``None``
+        for :func:`four_rooms_walls`, or ``[]`` for an open room.
     :param noise_std: std of the Gaussian change in position after the teleport (App. D: 0.0605).
     :param distance_threshold: ``info["is_success"]`` is ``distance < distance_threshold``.
     :param reward_type: ``"dense"`` (negative distance) or ``"sparse"`` (``-1`` unless successful).
@@ -419,6 +455,8 @@ class FourRoomsEnv(gym.Env):
         super().__init__()
         self.low = np.full(2, ARENA_LOW, dtype=np.float64)
         self.high = np.full(2, ARENA_HIGH, dtype=np.float64)
+        if isinstance(walls, str):
+            walls = named_walls(walls)
         self.walls = four_rooms_walls() if walls is None else _as_walls(walls)
         self.noise_std = _check_noise_std(noise_std)
         self.distance_threshold = _check_number("distance_threshold", distance_threshold, positive=True)
