@@ -16,6 +16,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from sb3_skewfit.version import __version__  # noqa: E402
 
+# ``import sb3_skewfit`` registers the SkewFit/ envs, as ``import gymnasium_robotics`` does (so
+# ``gym.register_envs(sb3_skewfit)`` works); registration imports only gymnasium, not torch or SB3.
+import sb3_skewfit.envs  # noqa: E402,F401
+
 # Public names, imported on first use so that registering the envs (``import sb3_skewfit.envs``,
 # e.g. in SubprocVecEnv workers) does not import torch and SB3.
 _EXPORTS = {

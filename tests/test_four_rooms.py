@@ -363,3 +363,17 @@ def test_named_wall_maps_leave_the_start_free_and_every_room_reachable(name):
 def test_unknown_wall_map():
     with pytest.raises(ValueError, match="unknown wall map 'spiral'"):
         FourRoomsEnv(walls="spiral")
+
+
+def test_importing_the_package_registers_the_envs_cheaply():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, gymnasium as gym, sb3_skewfit; gym.register_envs(sb3_skewfit); "
+        "env = gym.make('SkewFit/FourRooms-v0'); env.reset(seed=0); "
+        "print('torch' in sys.modules, 'stable_baselines3' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False"]
