@@ -4,10 +4,11 @@ Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
 runs rl_zoo3's training with ``zoo_configs/<algo>.yml``, with a progress bar (``--no-progress``
-turns it off) and one torch thread unless ``--num-threads N`` says otherwise, then evaluates the trained policy on the env's own goals
-(``--final-eval-episodes N``, 100 by default, 0 skips it): it prints the success rate and the final
-distances and writes them to ``final_evaluation.json`` in the run folder. A config file holds one entry per env id
-(the Skew-Fit configuration) and variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
+turns it off) and one torch thread unless ``--num-threads N`` says otherwise, then evaluates the
+trained policy on the env's own goals (``--final-eval-episodes N``, 100 by default, 0 skips it):
+it prints the success rate and the final distances and writes them to ``final_evaluation.json``
+in the run folder. A config file holds one entry per env id (the Skew-Fit configuration) and
+variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
 RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, --seed, -f,
 --tensorboard-log, -params, --progress, -conf, --eval-freq, ...).
 
@@ -31,6 +32,24 @@ from typing import Any
 DEFAULT_ENV = "SkewFit/FourRooms-v0"
 DEFAULT_ALGO = "sac"
 ENV_PACKAGE = "sb3_skewfit.envs"
+
+
+TRAIN_HELP = """usage: sb3_skewfit train [--algo ALGO] [--env ENV_ID] [--variant NAME] [--final-eval-episodes N]
+                         [--no-progress] [rl_zoo3 flags ...]
+
+Train with rl_zoo3 and the bundled configs (zoo_configs/<algo>.yml), then evaluate the trained
+policy on the env's own goals.
+
+sb3_skewfit flags:
+  --algo ALGO               sac (default), td3, tqc
+  --env ENV_ID              a registered SkewFit/ env (default SkewFit/FourRooms-v0)
+  --variant NAME            the config entry "<env id>#NAME" (e.g. mle, her, rig, hazan, cpu);
+                            without it, the env id's entry (RIG + Skew-Fit / Skew-Fit)
+  --final-eval-episodes N   episodes of the final evaluation on the env's goals (default 100; 0 skips);
+                            success and final distances are printed and written to final_evaluation.json
+  --no-progress             no progress bar (on by default)
+  --num-threads N           torch threads (default here 1: faster for these small networks on few cores)
+"""
 
 
 class CLIError(Exception):
@@ -294,8 +313,8 @@ def cmd_train(argv: list[str]) -> None:
         # thread per core on a 2-core machine (threads fight over the cores with the env and VAE).
         rest = [*rest, "--num-threads", "1"]
     if args.help:
-        print(__doc__)
-        print("rl_zoo3 flags:\n")
+        print(TRAIN_HELP)
+        print("rl_zoo3 flags (all accepted):\n")
     check_algo(args.algo)
     check_env_id(args.env)
     has_conf = any(a in ("-conf", "--conf-file") for a in rest)
@@ -437,11 +456,22 @@ COMMANDS = {
 }
 
 
+def _plain(text: str | None) -> str:
+    """A docstring without its reStructuredText markup, for --help."""
+    text = re.sub(r":\w+:`~?(?:[\w.]+\.)?(\w+)`", r"\1", text or "")
+    return text.replace("``", "")
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
-        print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ...\n\n{__doc__}")
+        print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ... | --version\n\n{_plain(__doc__)}")
         sys.exit(0 if argv else 2)
+    if argv[0] == "--version":
+        from sb3_skewfit.version import __version__
+
+        print(f"sb3_skewfit {__version__}")
+        sys.exit(0)
     command, rest = argv[0], argv[1:]
     if command not in COMMANDS:
         print(f"sb3_skewfit: error: unknown command {command!r}: use one of {sorted(COMMANDS)}", file=sys.stderr)

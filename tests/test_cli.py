@@ -142,3 +142,15 @@ def test_plot_learning_curves(tmp_path):
     assert "skewfit: 2 runs, final results 4.0000 at 300 steps" in result.stdout
     result = run(["plot", str(tmp_path / "nothing")], tmp_path)
     assert result.returncode == 2 and "does not exist" in result.stderr
+
+
+def test_version_and_train_help(tmp_path):
+    from sb3_skewfit.version import __version__
+
+    result = run(["--version"], tmp_path, timeout=60)
+    assert result.returncode == 0 and result.stdout.strip() == f"sb3_skewfit {__version__}"
+    result = run(["train", "--help"], tmp_path, timeout=120)
+    assert result.returncode == 0
+    for flag in ("--variant NAME", "--final-eval-episodes N", "--no-progress", "rl_zoo3 flags", "--eval-freq"):
+        assert flag in result.stdout
+    assert "``" not in result.stdout and ":class:" not in result.stdout
