@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import os
 import time
+import warnings
 from typing import Any
 
 import numpy as np
@@ -148,6 +149,11 @@ def build_density_model(goal_space: spaces.Space, model_class: str | None = None
     raise ValueError(f"model_class must be 'mlp' or 'conv', got {model_class!r}")
 
 
+def _as_plain(value: Any) -> Any:
+    """Lists and tuples compare equal in configs (YAML gives lists)."""
+    return [_as_plain(v) for v in value] if isinstance(value, (list, tuple)) else value
+
+
 def make_adam(params, learning_rate: float) -> th.optim.Adam:
     """Adam for the VAE, fused (one kernel for all parameters) where torch offers it for the
     parameters' device, the plain per-tensor loop otherwise: the same update either way."""
@@ -274,6 +280,7 @@ class VAETrainingCallback(BaseCallback):
             )
         elif self.load_path is not None:
             self.load(self.load_path)
+            self._check_loaded_vae_matches_config()
         elif self.vae is None:
             self.vae = build_density_model(self.buffer.density_space, self.model_class, **self.vae_kwargs)
         assert self.vae is not None
@@ -283,6 +290,27 @@ class VAETrainingCallback(BaseCallback):
         if self.optimizer is None:
             self.optimizer = make_adam(self.vae.parameters(), self.learning_rate)
         self._initialised = True
+
+    def _check_loaded_vae_matches_config(self) -> None:
+        """A resumed VAE must be the one the config asks for (e.g. the same latent_dim)."""
+        assert self.vae is not None
+        config = self.vae.config()
+        differ = {k: (config[k], v) for k, v in self.vae_kwargs.items() if k in config and _as_plain(config[k]) != _as_plain(v)}
+        if differ:
+            listing = ", ".join(f"{k} {saved!r} in the checkpoint but {asked!r} in the config" for k, (saved, asked) in differ.items())
+            raise ValueError(f"VAE checkpoint {self.load_path} does not match vae_kwargs: {listing}")
+
+    def _check_schedule_position(self) -> None:
+        """A VAE that last trained after the current step (a model resumed without its buffer,
+        whose step count restarted at 0) would never train again: restart its schedule."""
+        t = self.model.num_timesteps - self.start_step
+        if self.last_train_step is not None and self.last_train_step > max(t, 0):
+            warnings.warn(
+                f"the resumed VAE last trained at step {self.last_train_step + self.start_step} but training restarts at "
+                f"step {self.model.num_timesteps} (no replay buffer was resumed): its schedule restarts from here",
+                stacklevel=2,
+            )
+            self.last_train_step = None
 
     def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
         """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
@@ -322,6 +350,7 @@ class VAETrainingCallback(BaseCallback):
             self._reencode_current_observation(env)
 
     def _on_training_start(self) -> None:
+        self._check_schedule_position()
         wrapper = find_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
         if wrapper is not None:
             wrapper.attach(self.buffer, self.exploration_goal_source)

@@ -328,8 +328,20 @@ def cmd_train(argv: list[str]) -> None:
     # -params values are eval'd in rl_zoo3.utils: let them name the package's classes too.
     rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]
     rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant, args.final_eval_episodes)
+    _save_on_sigterm()
     sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
     rl_zoo3.train.train()
+
+
+def _save_on_sigterm() -> None:
+    """SIGTERM (``timeout``, a cluster scheduler) ends training as Ctrl-C does: rl_zoo3 then saves
+    the model (and the replay buffer with ``--save-replay-buffer``) and the VAE is saved with it."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt(f"signal {signum}")
+
+    signal.signal(signal.SIGTERM, handler)
 
 
 def cmd_enjoy(argv: list[str]) -> None:
@@ -478,6 +490,9 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(2)
     try:
         COMMANDS[command](rest)
+    except KeyboardInterrupt:
+        print(f"sb3_skewfit {command}: interrupted", file=sys.stderr)
+        sys.exit(130)
     except CLIError as e:
         print(f"sb3_skewfit {command}: error: {e}", file=sys.stderr)
         sys.exit(2)

@@ -231,3 +231,24 @@ def test_spearman_rank_correlation():
     # Ties take average ranks: scipy.stats.spearmanr gives 0.9486832980505138 here.
     assert spearman(np.array([1.0, 1, 2, 3]), np.array([1.0, 2, 3, 4])) == pytest.approx(0.9486832980505138)
     assert spearman(np.ones(4), np.arange(4.0)) == 0.0
+
+
+def test_resume_checks_the_vae_and_restarts_a_stale_schedule(tmp_path):
+    th.manual_seed(0)
+    model, callback, _ = make_model(tmp_path)
+    model.learn(450, callback=callback)
+    assert callback.last_train_step is not None and callback.last_train_step > 0
+    # Another latent size than the checkpoint's: a clear error, not a silent switch.
+    other = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"),
+                                vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=8))
+    other.model = model
+    with pytest.raises(ValueError, match="latent_dim 4 in the checkpoint but 8 in the config"):
+        other._init_callback()
+    # The same VAE on a model whose step count restarted at 0 (resumed without its buffer): the
+    # schedule restarts instead of waiting for a step it already passed.
+    fresh, _, _ = make_model(tmp_path / "fresh", seed=1)
+    resumed = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"),
+                                  vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=4))
+    with pytest.warns(UserWarning, match="schedule restarts from here"):
+        fresh.learn(250, callback=resumed)
+    assert resumed.history and resumed.history[0]["num_timesteps"] == 20  # trained at the first episode's end

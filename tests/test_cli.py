@@ -154,3 +154,24 @@ def test_version_and_train_help(tmp_path):
     for flag in ("--variant NAME", "--final-eval-episodes N", "--no-progress", "rl_zoo3 flags", "--eval-freq"):
         assert flag in result.stdout
     assert "``" not in result.stdout and ":class:" not in result.stdout
+
+
+def test_sigterm_saves_the_model_and_vae(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    proc = subprocess.Popen([sys.executable, "-m", "sb3_skewfit.cli", "train", "-n", "200000", "-f", "logs",
+                             "--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "0", "--no-progress", *FAST],
+                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run_dir = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
+    deadline = time.time() + 120
+    while not (run_dir / "0.monitor.csv").is_file() or len((run_dir / "0.monitor.csv").read_text().splitlines()) < 12:
+        assert time.time() < deadline and proc.poll() is None, proc.communicate()
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr[-2000:]
+    assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file() and (run_dir / "vae.pt").is_file()
