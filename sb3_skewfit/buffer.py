@@ -223,9 +223,10 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         in HerReplayBuffer's arrays)
     :param episode_frames_capacity: entries of the frame store's episode ring (first observation
         and desired goal of each episode); None: two per episode the buffer can hold at the env's
-        time limit (:func:`~sb3_skewfit.frame_store.default_episode_frames_capacity`). When the
-        ring wraps onto a stored episode that episode is dropped (never sampled), so envs whose
-        episodes end early should pass about 2 x (buffer_size / mean episode length) + 4 x n_envs
+        time limit (:func:`~sb3_skewfit.frame_store.default_episode_frames_capacity`), doubled
+        whenever it would overwrite an episode still stored (episodes shorter than the time limit,
+        or no known limit), so no episode HerReplayBuffer would sample is ever lost. A given
+        capacity is fixed: when the ring wraps onto a stored episode that episode is dropped
     :param achieved_goal_is_observation: the achieved-goal image is the observation image of the
         same state (ImageGoalWrapper, BitFlippingEnv): it is then found among the observation
         frames. Frames that differ are still stored exactly (as episode entries, which fill the
@@ -368,6 +369,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
             ring_keys = [k for k in self.frame_keys if k != "desired_goal"]
             if achieved_goal_is_observation and "observation" in ring_keys and "achieved_goal" in ring_keys:
                 ring_keys.remove("achieved_goal")
+            growable = episode_frames_capacity is None  # sized here: grow rather than drop episodes
             if episode_frames_capacity is None:
                 episode_frames_capacity = default_episode_frames_capacity(
                     self.buffer_size, self.n_envs, _env_episode_length(env)
@@ -381,9 +383,11 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 ring_keys,
                 int(episode_frames_capacity),
                 dtype=first.dtype,
+                growable=growable,
             )
         if self.latent:
             assert frame_shape is not None
+            growable = episode_frames_capacity is None
             if episode_frames_capacity is None:
                 episode_frames_capacity = default_episode_frames_capacity(
                     self.buffer_size, self.n_envs, _env_episode_length(env)
@@ -397,6 +401,7 @@ class SkewFitReplayBuffer(HerReplayBuffer):
                 ("observation",),
                 int(episode_frames_capacity),
                 dtype=np.uint8,
+                growable=growable,
             )
         self._log_density_fill = 0.0  # -log q of slots not estimated yet (Hazan reward)
         if prior_goal_distribution not in PRIOR_GOAL_DISTRIBUTIONS:

@@ -19,7 +19,9 @@ not. Reconstruction is therefore exact for any env; an env that breaks the usual
 more episode entries. References never cross episodes, so an episode's frames live exactly as long
 as its slots and its own entries.
 
-When the episode ring wraps, an entry's previous owner loses a frame. That episode is reported (see
+With ``growable`` (the buffer's default when it sizes the ring itself) the ring doubles instead of
+overwriting an entry of an episode that is still stored. Otherwise, when the ring wraps, an entry's
+previous owner loses a frame. That episode is reported (see
 :meth:`FrameStore.add`) so the buffer can drop it the way HerReplayBuffer drops overwritten
 episodes (``ep_length = 0``); an episode still in progress is flagged (:meth:`episode_lost`) and
 must be dropped when it ends (so is an episode longer than the ring, which overwrites its own
@@ -66,6 +68,9 @@ class FrameStore:
     :param episode_frames_capacity: size of the episode-frame ring (see
         :func:`default_episode_frames_capacity`)
     :param dtype: frame dtype
+    :param growable: when the next entry would overwrite one of a live episode (in progress, or
+        ended and still in the slot ring), double the episode ring instead (up to two entries per
+        slot) rather than drop that episode; for envs whose episode length is not known
     """
 
     def __init__(
@@ -77,6 +82,7 @@ class FrameStore:
         ring_keys: Sequence[str],
         episode_frames_capacity: int,
         dtype: np.dtype | type = np.uint8,
+        growable: bool = False,
     ):
         self.keys = tuple(keys)
         self.ring_keys = tuple(ring_keys)
@@ -112,6 +118,9 @@ class FrameStore:
         self._episode_steps = np.zeros(self.n_envs, dtype=np.int64)
         self._episode_lost = np.zeros(self.n_envs, dtype=bool)
         self.n_episode_entries = 0  # entries written since creation (for statistics)
+        self.growable = bool(growable)
+        # Two entries per slot hold any episode structure (first observation and goal per slot).
+        self.max_capacity = max(self.capacity, 2 * n_slots + 4 * self.n_envs)
 
     # ------------------------------------------------------------------ reading
     def gather(self, refs: np.ndarray) -> np.ndarray:
@@ -202,6 +211,8 @@ class FrameStore:
             if np.array_equal(frame, self._frame(ref)):
                 return ref
         i = self.entry_pos
+        if getattr(self, "growable", False) and self._entry_is_live(i) and self.capacity < self.max_capacity:
+            i = self._grow()
         self._evict(i, lost)
         self.episode_frames[i] = frame
         self.entry_env[i] = env
@@ -211,6 +222,30 @@ class FrameStore:
         self.n_episode_entries += 1
         new.append(-1 - i)
         return -1 - i
+
+    def _entry_is_live(self, i: int) -> bool:
+        """Whether entry ``i`` belongs to an episode that is in progress or still stored."""
+        owner_env, owner = int(self.entry_env[i]), int(self.entry_episode[i])
+        if owner < 0:
+            return False
+        if owner == self._episode[owner_env]:
+            return True
+        return bool(self.slot_episode[int(self.entry_start[i]), owner_env] == owner)
+
+    def _grow(self) -> int:
+        """Double the episode ring (up to ``max_capacity``); return the first new entry."""
+        old = self.capacity
+        new = min(2 * old, self.max_capacity)
+        frames = np.zeros((new, *self.frame_shape), self.dtype)
+        frames[:old] = self.episode_frames
+        self.episode_frames = frames
+        for name, fill in (("entry_env", -1), ("entry_episode", -1), ("entry_start", 0)):
+            grown = np.full(new, fill, dtype=np.int64)
+            grown[:old] = getattr(self, name)
+            setattr(self, name, grown)
+        self.capacity = new
+        self.entry_pos = old
+        return old
 
     def _evict(self, i: int, lost: list) -> None:
         owner_env, owner = int(self.entry_env[i]), int(self.entry_episode[i])

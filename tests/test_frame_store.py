@@ -483,3 +483,28 @@ def test_subproc_image_env_without_time_limit_keeps_its_workers():
         venv.step(np.array([venv.action_space.sample() for _ in range(2)]))
     finally:
         venv.close()
+
+
+@pytest.mark.parametrize("goal_switch_prob", [0.0, 0.3])
+def test_default_ring_grows_instead_of_dropping_short_or_changing_episodes(goal_switch_prob):
+    # Episodes of 2-7 steps while the env says max_steps = 50 (the default ring assumes 50-step
+    # episodes), and goals that may change every step: nothing HerReplayBuffer samples is lost.
+    venv = make_venv(2, min_len=2, max_len=7, goal_switch_prob=goal_switch_prob)
+    for env in venv.envs:
+        env.max_steps = 50
+    skew, her = make_buffers(venv, size=200)
+    capacity = skew.frames.capacity
+    assert capacity == default_episode_frames_capacity(100, 2, 50)
+    ref = Reference(skew)
+    fill([skew, her], venv, 700, reference=ref)
+    assert_exact(skew, ref)
+    assert skew.n_episodes_lost == 0 and skew.frames.capacity > capacity
+    assert skew.frames.capacity <= skew.frames.max_capacity
+    np.testing.assert_array_equal(skew.ep_length, her.ep_length)
+    if goal_switch_prob:
+        return  # goals changing within an episode: frames are exact (above); samples are compared for constant goals
+    for seed in range(5):
+        np.random.seed(seed)
+        a = her.sample(64)
+        np.random.seed(seed)
+        assert_same_samples(a, skew.sample(64))
