@@ -553,21 +553,31 @@ def _hide_mocap_geoms(env: gym.Env) -> gym.Env:
     return env
 
 
-def make_fetch_env(task: str = "push", *, hide_mocap: bool = True, **kwargs: Any) -> gym.Env:
-    """Build gymnasium-robotics ``FetchPush-v4`` / ``FetchPickAndPlace-v4`` (no time limit), with
-    its joint helpers replaced where the installed mujoco breaks them.
+#: Fetch tasks :func:`make_fetch_env` builds: name -> (module, class) in gymnasium_robotics.envs.fetch.
+FETCH_TASKS = {
+    "reach": ("reach", "MujocoFetchReachEnv"),
+    "push": ("push", "MujocoFetchPushEnv"),
+    "slide": ("slide", "MujocoFetchSlideEnv"),
+    "pick_and_place": ("pick_and_place", "MujocoFetchPickAndPlaceEnv"),
+}
 
-    :param task: ``"push"`` or ``"pick_and_place"``
+
+def make_fetch_env(task: str = "push", *, hide_mocap: bool = True, **kwargs: Any) -> gym.Env:
+    """Build gymnasium-robotics' ``FetchReach`` / ``FetchPush`` / ``FetchSlide`` / ``FetchPickAndPlace``
+    (v4, no time limit), with its joint helpers replaced, for this env only, where the installed
+    mujoco breaks them; gymnasium-robotics itself is left unchanged.
+
+    :param task: ``"reach"``, ``"push"``, ``"slide"`` or ``"pick_and_place"``
     :param hide_mocap: make the green cross-hair of the mocap target invisible
     :param kwargs: passed to the Fetch env (e.g. ``reward_type="dense"``)
     :return: the env
     """
-    if task == "push":
-        from gymnasium_robotics.envs.fetch.push import MujocoFetchPushEnv as base
-    elif task == "pick_and_place":
-        from gymnasium_robotics.envs.fetch.pick_and_place import MujocoFetchPickAndPlaceEnv as base
-    else:
-        raise ValueError(f"task must be 'push' or 'pick_and_place', got {task!r}")
+    if task not in FETCH_TASKS:
+        raise ValueError(f"task must be one of {sorted(FETCH_TASKS)}, got {task!r}")
+    import importlib
+
+    module, name = FETCH_TASKS[task]
+    base = getattr(importlib.import_module(f"gymnasium_robotics.envs.fetch.{module}"), name)
     if not _fetch_needs_joint_fix():
         env = base(**kwargs)
         return _hide_mocap_geoms(env) if hide_mocap else env

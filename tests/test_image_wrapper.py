@@ -263,3 +263,20 @@ def test_pusher_step_and_render_rate():
             env.step(action)
         best = max(best, len(actions) / (time.perf_counter() - start))
     assert best >= 1000
+
+
+@pytest.mark.parametrize("task", ["reach", "push", "slide", "pick_and_place"])
+def test_every_fetch_task_builds_and_steps_without_touching_gymnasium_robotics(task):
+    from gymnasium_robotics.utils import mujoco_utils
+
+    from sb3_skewfit.wrappers import make_fetch_env
+
+    before = mujoco_utils.set_joint_qpos
+    env = make_fetch_env(task)
+    obs, _ = env.reset(seed=0)
+    for _ in range(3):
+        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    assert set(obs) == {"observation", "achieved_goal", "desired_goal"} and "is_success" in info
+    assert mujoco_utils.set_joint_qpos is before  # the fix is this env's own, not a global patch
+    with pytest.raises(ValueError, match="task must be one of"):
+        make_fetch_env("stack")
