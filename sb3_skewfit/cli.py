@@ -49,6 +49,11 @@ sb3_skewfit flags:
                             success and final distances are printed and written to final_evaluation.json
   --no-progress             no progress bar (on by default)
   --num-threads N           torch threads (default here 1: faster for these small networks on few cores)
+  --save-freq N             a checkpoint set every N steps: model, VAE, VecNormalize and (with
+                            --save-replay-buffer) the buffer, each file atomic, then a .complete marker
+  --keep-checkpoints K      keep only the K newest complete sets (default: all)
+  -i PATH                   resume: a run folder (its newest complete set) or rl_model_<N>_steps.zip
+                            (that set, or the newest good one before it if it is incomplete or corrupt)
 """
 
 
@@ -130,7 +135,7 @@ def config_entries(config: dict[str, Any], env_id: str) -> list[str]:
     return sorted(k.split("#", 1)[1] for k in config if k.startswith(env_id + "#"))
 
 
-def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0):
+def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, keep_checkpoints: int | None = None):
     """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer, VAE saving and
     a final evaluation on the env's own goals (``final_eval_episodes`` > 0)."""
     import rl_zoo3.exp_manager as exp_manager_module
@@ -144,6 +149,7 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0):
     import sb3_skewfit.policies  # noqa: F401  (policy_kwargs strings name its extractor)
     from sb3_skewfit.buffer import SkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
+    from sb3_skewfit.checkpoints import SetCheckpointCallback
     from sb3_skewfit.evaluation import GoalEvalCallback
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
@@ -192,17 +198,23 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0):
                 super().create_callbacks()
             finally:
                 exp_manager_module.EvalCallback = EvalCallback
-            for cb in self.callbacks:
-                if isinstance(cb, CheckpointCallback) and self.save_replay_buffer:
-                    # The zoo saves the buffer only at the end: keep one per checkpoint, to resume from it.
-                    cb.save_replay_buffer = True
-                if isinstance(cb, VAETrainingCallback):
-                    if cb.save_path is None:
-                        cb.save_path = self.save_path
-                    if self.save_freq > 0 and cb.save_freq <= 0:
-                        cb.save_freq = self.save_freq  # already divided by n_envs, as the zoo's checkpoints
-                    if self.continue_training and cb.load_path is None:
-                        cb.load_path = vae_checkpoint_for(self.trained_agent)
+            vae_callbacks = [cb for cb in self.callbacks if isinstance(cb, VAETrainingCallback)]
+            for i, cb in enumerate(self.callbacks):
+                if type(cb) is CheckpointCallback:
+                    # Complete sets (model, buffer, VAE, VecNormalize, then a marker), each file atomic;
+                    # the zoo saves the buffer only at the end: keep one per checkpoint, to resume from it.
+                    self.callbacks[i] = SetCheckpointCallback(
+                        save_freq=cb.save_freq, save_path=cb.save_path, name_prefix=cb.name_prefix,
+                        save_replay_buffer=self.save_replay_buffer, save_vecnormalize=True, verbose=cb.verbose,
+                        vae_callback=vae_callbacks[0] if vae_callbacks else None, keep_last=keep_checkpoints,
+                    )
+            for cb in vae_callbacks:
+                if cb.save_path is None:
+                    cb.save_path = self.save_path
+                if self.save_freq > 0:
+                    cb.save_freq = -1  # its VAE is saved with each checkpoint set instead
+                if self.continue_training and cb.load_path is None:
+                    cb.load_path = vae_checkpoint_for(self.trained_agent)
 
         def save_trained_model(self, model) -> None:
             super().save_trained_model(model)
@@ -230,12 +242,18 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0):
             return result
 
         def _load_pretrained_agent(self, hyperparams, env):
-            model = super()._load_pretrained_agent(hyperparams, env)
-            # The zoo loads the run's final replay_buffer.pkl; a checkpoint has its own.
             path = replay_buffer_checkpoint_for(self.trained_agent)
-            if path is not None:
-                print(f"Loading replay buffer {path}")
-                model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
+            if path is None:
+                return super()._load_pretrained_agent(hyperparams, env)  # the run's replay_buffer.pkl, if any
+            # A checkpoint has its own buffer: never read the run's final one (it may be corrupt or newer).
+            from rl_zoo3 import ALGOS
+
+            print("Loading pretrained agent")
+            kwargs = {k: v for k, v in hyperparams.items() if k not in ("policy", "policy_kwargs")}
+            model = ALGOS[self.algo].load(self.trained_agent, env=env, seed=self.seed, tensorboard_log=self.tensorboard_log,
+                                          verbose=self.verbose, device=self.device, **kwargs)
+            print(f"Loading replay buffer {path}")
+            model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
             return model
 
         def learn(self, model):
@@ -298,8 +316,21 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--final-eval-episodes", type=int, default=100)
     pre.add_argument("-n", "--n-timesteps", type=int, default=-1)
     pre.add_argument("--no-progress", action="store_true")
+    pre.add_argument("--keep-checkpoints", type=int, default=None)
+    pre.add_argument("-i", "--trained-agent", default="")
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
+    if args.keep_checkpoints is not None and args.keep_checkpoints < 1:
+        raise CLIError(f"--keep-checkpoints must be >= 1 (complete checkpoint sets kept), got {args.keep_checkpoints}")
+    if args.trained_agent:
+        from sb3_skewfit.checkpoints import resolve_resume
+
+        try:
+            model_path, note = resolve_resume(args.trained_agent)
+        except ValueError as e:
+            raise CLIError(str(e)) from None
+        print(note)
+        rest = [*rest, "-i", model_path]
     if args.n_timesteps == 0 or args.n_timesteps < -1:
         raise CLIError(f"-n must be a number of env steps >= 1 (or left out for the config's n_timesteps), got {args.n_timesteps}")
     if args.n_timesteps != -1:
@@ -327,7 +358,7 @@ def cmd_train(argv: list[str]) -> None:
 
     # -params values are eval'd in rl_zoo3.utils: let them name the package's classes too.
     rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]
-    rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant, args.final_eval_episodes)
+    rl_zoo3.train.ExperimentManager = _make_experiment_manager(args.variant, args.final_eval_episodes, args.keep_checkpoints)
     _save_on_sigterm()
     sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
     rl_zoo3.train.train()

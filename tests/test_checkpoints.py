@@ -1,0 +1,124 @@
+"""Checkpoint sets: atomic files, completion markers, resume from the newest good set."""
+
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from cli_helpers import run_cli
+from sb3_skewfit.checkpoints import atomic_write, complete_sets, resolve_resume
+
+FAST = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:32",
+        "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
+        "vae_kwargs=dict(latent_dim=4, hidden_sizes=[32, 32]), entropy_samples=0)}]"]
+RUN = ["--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "0", "--no-progress", "--save-replay-buffer"]
+
+
+def test_atomic_write_leaves_the_old_file_or_the_new_one(tmp_path):
+    path = tmp_path / "model.zip"
+    path.write_bytes(b"old")
+
+    def dies_half_way(tmp):
+        with open(tmp, "wb") as f:
+            f.write(b"ne")
+        raise OSError("killed")
+
+    with pytest.raises(OSError, match="killed"):
+        atomic_write(str(path), dies_half_way)
+    assert path.read_bytes() == b"old" and sorted(os.listdir(tmp_path)) == ["model.zip"]
+    atomic_write(str(path), lambda tmp: open(tmp, "wb").write(b"new"))
+    assert path.read_bytes() == b"new" and sorted(os.listdir(tmp_path)) == ["model.zip"]
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sets")
+    result = run_cli(["train", "-n", "600", "-f", "logs", "--save-freq", "200", "--keep-checkpoints", "2", *RUN, *FAST], tmp)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return tmp / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
+
+
+def test_sets_are_complete_and_pruned(run_dir):
+    sets = complete_sets(str(run_dir))
+    assert [steps for steps, _ in sets] == [600, 400]  # keep_last 2: the set at 200 was pruned
+    for steps, files in sets:
+        assert set(files) == {"model", "replay_buffer", "vae"}
+        assert files["vae"].endswith(f"rl_model_{steps}_steps_vae.pt")
+    assert not (run_dir / "rl_model_200_steps.zip").exists() and not (run_dir / "rl_model_200_steps.complete").exists()
+    assert not [n for n in os.listdir(run_dir) if ".partial" in n]
+    marker = json.loads((run_dir / "rl_model_600_steps.complete").read_text())
+    assert marker["model"] == "rl_model_600_steps.zip"
+
+
+def test_resume_falls_back_over_an_incomplete_or_corrupt_set(run_dir, tmp_path):
+    folder = tmp_path / "copy"
+    folder.mkdir()
+    for name in os.listdir(run_dir):
+        if name.startswith("rl_model_"):
+            (folder / name).write_bytes((run_dir / name).read_bytes())
+    newest = str(folder / "rl_model_600_steps.zip")
+    assert resolve_resume(newest)[0] == newest and resolve_resume(str(folder))[0] == newest
+    # Killed while writing the buffer of the set at 600: a truncated file, with its marker (a writer
+    # without atomic renames) -> skipped, with the reason.
+    buffer = folder / "rl_model_replay_buffer_600_steps.pkl"
+    buffer.write_bytes(buffer.read_bytes()[: buffer.stat().st_size // 2])
+    path, note = resolve_resume(newest)
+    assert path == str(folder / "rl_model_400_steps.zip") and "skipped the set at 600 steps" in note
+    # Killed before its marker: the set is incomplete and never used.
+    (folder / "rl_model_600_steps.complete").unlink()
+    path, note = resolve_resume(str(folder))
+    assert path == str(folder / "rl_model_400_steps.zip")
+    # A corrupt VAE is a bad set too; nothing left -> one line.
+    vae = folder / "rl_model_400_steps_vae.pt"
+    vae.write_bytes(vae.read_bytes()[:300])
+    with pytest.raises(ValueError, match="no complete checkpoint set"):
+        resolve_resume(str(folder))
+    # The CLI says it in one line and writes nothing.
+    result = run_cli(["train", "-n", "100", "-f", "logs2", "-i", str(folder), *RUN, *FAST], tmp_path)
+    assert result.returncode == 2 and "no complete checkpoint set" in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "logs2").exists()
+
+
+def test_resume_from_the_run_folder_continues(run_dir, tmp_path):
+    result = run_cli(["train", "-n", "200", "-f", "logs", "-i", str(run_dir), *RUN, *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "resuming from the checkpoint set at 600 steps" in result.stdout
+
+
+@pytest.mark.slow
+def test_training_killed_at_random_moments_finishes(tmp_path):
+    """SIGKILL a real training 5 times at random moments; each time resume from the run folder."""
+    rng = random.Random(0)
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    cli = [sys.executable, "-m", "sb3_skewfit.cli", "train", "-f", "logs", "--save-freq", "150", *RUN, *FAST]
+    runs = tmp_path / "logs" / "sac"
+
+    def newest_with_a_set():
+        folders = sorted(runs.iterdir(), key=lambda p: int(p.name.rsplit("_", 1)[1])) if runs.is_dir() else []
+        good = [f for f in folders if complete_sets(str(f))]
+        return good[-1] if good else None
+
+    steps_seen = []
+    for attempt in range(6):
+        last = newest_with_a_set()
+        resume = ["-i", str(last)] if last is not None else []
+        if last is not None:
+            steps_seen.append(complete_sets(str(last))[0][0])
+        proc = subprocess.Popen([*cli, "-n", "1500", *resume], cwd=tmp_path, env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        if attempt == 5:
+            _, err = proc.communicate(timeout=600)
+            assert proc.returncode == 0, err[-3000:]
+            break
+        time.sleep(rng.uniform(8.0, 20.0))
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    final = sorted(runs.iterdir(), key=lambda p: int(p.name.rsplit("_", 1)[1]))[-1]
+    assert (final / "SkewFit-FourRooms-v0.zip").is_file()
+    # Every resume started from a later set than the one before: no work was redone.
+    assert len(steps_seen) >= 3 and steps_seen == sorted(steps_seen) and len(set(steps_seen)) == len(steps_seen)
