@@ -50,6 +50,8 @@ class Args:
     """final evaluation episodes on the env's goals (uniform over the free space)"""
     eval_freq: int = 5000
     """steps between evaluations during training (50 episodes each): the learning curve"""
+    report_only: bool = False
+    """print the table of the finished runs only (a sweep in progress, or interrupted)"""
 
 
 def run(args: Args, method: str, seed: int) -> dict:
@@ -117,6 +119,7 @@ def evaluate(run_dir: str) -> dict:
         "success_rate": final["success_rate"],
         "curve_steps": curve["timesteps"].tolist(),
         "curve_success": curve["successes"].mean(axis=1).tolist(),
+        **{k: final[k] for k in ("successes", "desired_goals", "final_achieved_goals") if k in final},
     }
 
 
@@ -127,6 +130,8 @@ def main() -> None:
         flag = "--" + name.replace("_", "-")
         if isinstance(value, list):
             parser.add_argument(flag, nargs="*", default=value, type=int if name == "seeds" else str)
+        elif isinstance(value, bool):
+            parser.add_argument(flag, action="store_true")
         else:
             parser.add_argument(flag, default=value, type=type(value))
     args = Args(**vars(parser.parse_args()))
@@ -137,16 +142,28 @@ def main() -> None:
     # Seed-major order: an interrupted sweep has comparable seeds of every method.
     runs = [(m, s) for s in args.seeds for m in args.methods]
     start = time.time()
-    with ThreadPoolExecutor(args.jobs) as pool:
-        finished = list(pool.map(lambda ms: run(args, *ms), runs))
+    if args.report_only:
+        finished = []
+        for m, s in runs:
+            path = os.path.join(args.out, "runs", f"{m}_seed{s}.json")
+            if os.path.isfile(path):
+                with open(path) as f:
+                    finished.append(json.load(f))
+        args.seeds = sorted({r["seed"] for r in finished})
+    else:
+        with ThreadPoolExecutor(args.jobs) as pool:
+            finished = list(pool.map(lambda ms: run(args, *ms), runs))
     results: dict[str, list[dict]] = {m: [r for r in finished if r["method"] == m] for m in args.methods}
-    with open(os.path.join(args.out, "results.json"), "w") as f:
-        json.dump({"args": vars(args), "results": results, "wall_time_s": time.time() - start}, f, indent=2)
+    if not args.report_only:
+        with open(os.path.join(args.out, "results.json"), "w") as f:
+            json.dump({"args": vars(args), "results": results, "wall_time_s": time.time() - start}, f, indent=2)
     print(f"\nSAC on SkewFit/FourRooms-v0, {args.steps} steps, seeds {args.seeds} (mean +- std over seeds)\n")
     print("| method | success rate (final, 100 episodes) | success, mean of the last 2 evaluations | "
           "final distance | visited-state entropy | cells visited | train time (s) |")
     print("|---|---|---|---|---|---|---|")
     for m, rs in results.items():
+        if not rs:
+            continue
         last = [float(np.mean(r["curve_success"][-2:])) for r in rs]
         cells = [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}" for k in ("success_rate",)]
         cells.append(f"{np.mean(last):.3f} +- {np.std(last):.3f}")
@@ -155,7 +172,49 @@ def main() -> None:
         cells.append(f"{np.mean([r['train_time_s'] for r in rs]):.0f}")
         print(f"| {m} | " + " | ".join(cells) + " |")
         print(f"|   per seed | " + ", ".join(f"{r['seed']}: {r['success_rate']:.2f}" for r in rs) + " | | | | | |")
+    if any(results.values()):
+        print(f"wrote {plot(results, os.path.join(args.out, 'four_rooms_rl.png'))}")
     print(f"\nwall time {time.time() - start:.0f}s")
+
+
+def plot(results: dict[str, list[dict]], path: str) -> str:
+    """Success curves (mean and min-max over seeds) and, per method, where the final evaluation's
+    goals were reached (green) or missed (red) over the walls, for the first seed that has them."""
+    import gymnasium as gym
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import sb3_skewfit.envs  # noqa: F401
+
+    walls = gym.make("SkewFit/FourRooms-v0").unwrapped.walls
+    methods = [m for m, rs in results.items() if rs]
+    fig, axes = plt.subplots(1, 1 + len(methods), figsize=(4.2 * (1 + len(methods)), 4))
+    for m in methods:
+        steps = np.array(results[m][0]["curve_steps"])
+        curves = np.array([r["curve_success"] for r in results[m] if len(r["curve_success"]) == len(steps)])
+        axes[0].plot(steps, curves.mean(0), label=f"{m} ({len(curves)} seeds)")
+        axes[0].fill_between(steps, curves.min(0), curves.max(0), alpha=0.2)
+    axes[0].set(xlabel="env steps", ylabel="success on the env's goals", ylim=(0, 1), title="Four Rooms, SAC")
+    axes[0].legend(loc="lower right")
+    for ax, m in zip(axes[1:], methods):
+        with_goals = [r for r in results[m] if "desired_goals" in r]
+        for x0, y0, x1, y1 in walls:
+            ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.3"))
+        if with_goals:
+            r = with_goals[0]
+            goals, hit = np.array(r["desired_goals"]), np.array(r["successes"], dtype=bool)
+            ax.scatter(*goals[hit].T, s=12, c="tab:green", label="reached")
+            ax.scatter(*goals[~hit].T, s=12, c="tab:red", label="missed")
+            ax.set_title(f"{m}, seed {r['seed']}: success {r['success_rate']:.2f}")
+            ax.legend(loc="upper left", fontsize=7)
+        ax.set(xlim=(-10, 10), ylim=(-10, 10), aspect="equal")
+        ax.plot([-8.5], [-8.5], "b*", markersize=10)  # the start
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
 
 
 if __name__ == "__main__":

@@ -200,7 +200,8 @@ def evaluate_goal_reaching(
     a VecNormalize takes the training env's statistics.
 
     :return: ``{"n_episodes", "success_rate", "final_<key>" (mean), "final_<key>_median",
-        "successes", "final_<key>_values"}``
+        "successes", "final_<key>_values"}``, and for goals of at most 3 numbers the episodes'
+        ``"desired_goals"`` and ``"final_achieved_goals"``
     """
     if int(n_eval_episodes) < 1:
         raise ValueError(f"n_eval_episodes must be >= 1, got {n_eval_episodes!r}")
@@ -226,7 +227,14 @@ def evaluate_goal_reaching(
         for key in keys:
             if key in info:
                 values.setdefault(key, []).append(float(info[key]))
+        terminal = info.get("terminal_observation")
+        if isinstance(terminal, dict) and np.size(terminal.get("desired_goal", ())) <= 3:
+            # Small state goals (Four Rooms' 2D positions): where each goal was, and where the episode ended.
+            goals.append(np.asarray(terminal["desired_goal"], dtype=np.float64).reshape(-1).tolist())
+            ends.append(np.asarray(terminal["achieved_goal"], dtype=np.float64).reshape(-1).tolist())
 
+    goals: list[list[float]] = []
+    ends: list[list[float]] = []
     evaluate_policy(model, env, n_eval_episodes=int(n_eval_episodes), deterministic=deterministic, callback=on_step)
     result: dict[str, Any] = {"n_episodes": int(n_eval_episodes)}
     if successes:
@@ -236,6 +244,8 @@ def evaluate_goal_reaching(
         result[f"final_{key}"] = float(np.mean(vals))
         result[f"final_{key}_median"] = float(np.median(vals))
         result[f"final_{key}_values"] = vals
+    if goals:
+        result["desired_goals"], result["final_achieved_goals"] = goals, ends
     return result
 
 
@@ -245,6 +255,6 @@ def format_goal_reaching(result: dict[str, Any]) -> str:
     if "success_rate" in result:
         parts.append(f"success {result['success_rate']:.2f}")
     for key, value in result.items():
-        if key.startswith("final_") and not key.endswith(("_median", "_values")):
+        if key.startswith("final_") and not key.endswith(("_median", "_values", "_goals")):
             parts.append(f"{key} mean {value:.3f} / median {result[key + '_median']:.3f}")
     return "Final evaluation: " + ", ".join(parts)

@@ -106,6 +106,10 @@ def test_train_then_enjoy_and_resume(tmp_path):
     assert final["n_episodes"] == 100 and len(final["successes"]) == 100 and final["num_timesteps"] == 300
     assert 0.0 <= final["success_rate"] <= 1.0 and final["final_distance"] > 0
     assert np.mean(final["successes"]) == final["success_rate"]
+    # Where each goal was and where its episode ended (2D goals): the picture of what the agent reaches.
+    goals, ends = np.array(final["desired_goals"]), np.array(final["final_achieved_goals"])
+    assert goals.shape == ends.shape == (100, 2)
+    np.testing.assert_allclose(np.linalg.norm(goals - ends, axis=1), final["final_distance_values"], rtol=1e-4, atol=1e-4)
 
     result = run(["enjoy", "--algo", "sac", "-f", "logs", "--no-render", "-n", "30"], tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
