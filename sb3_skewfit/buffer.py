@@ -56,7 +56,7 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
-from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
+from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity, pad_rows
 from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import LOG_PROB_PRECISIONS
@@ -413,6 +413,32 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         self.latent_mean: np.ndarray | None = None
         self.latent_std: np.ndarray | None = None
 
+    # Per-slot arrays (rows = ring positions) and the value of a row never written.
+    _SLOT_ARRAYS = (
+        ("actions", 0),
+        ("rewards", 0),
+        ("dones", 0),
+        ("timeouts", 0),
+        ("ep_start", 0),
+        ("ep_length", 0),
+        ("log_density", np.nan),
+        ("_in_table", False),
+    )
+    _SLOT_ARRAY_DICTS = ("observations", "next_observations")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle without the env (as HerReplayBuffer) and, until the ring is full, only its filled rows."""
+        state = super().__getstate__()
+        if not self.full:
+            rows = int(self.pos)
+            for name, _ in self._SLOT_ARRAYS:
+                state[name] = state[name][:rows]
+            state["infos"] = state["infos"][:rows]
+            for name in self._SLOT_ARRAY_DICTS:
+                state[name] = {k: v[:rows] for k, v in state[name].items()}
+            state["_pickled_rows"] = rows
+        return state
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         # Buffers pickled before the frame store existed hold every key in the parent's arrays.
         state.setdefault("frame_keys", [])
@@ -426,7 +452,21 @@ class SkewFitReplayBuffer(HerReplayBuffer):
         state.setdefault("prior_goal_distribution", "standard")
         state.setdefault("latent_mean", None)
         state.setdefault("latent_std", None)
+        rows = state.pop("_pickled_rows", None)
         super().__setstate__(state)
+        if rows is not None:
+            self._pad_slot_arrays()
+
+    def _pad_slot_arrays(self) -> None:
+        """Restore the rows a pickle of a ring not yet full left out (as never written)."""
+        size = self.buffer_size
+        for name, fill in self._SLOT_ARRAYS:
+            setattr(self, name, pad_rows(getattr(self, name), size, fill))
+        infos = np.array([[{} for _ in range(self.n_envs)] for _ in range(size)])
+        infos[: len(self.infos)] = self.infos
+        self.infos = infos
+        for name in self._SLOT_ARRAY_DICTS:
+            setattr(self, name, {k: pad_rows(v, size, 0) for k, v in getattr(self, name).items()})
 
     # ------------------------------------------------------------------ storage
     def add(  # type: ignore[override]

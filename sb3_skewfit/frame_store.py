@@ -122,6 +122,42 @@ class FrameStore:
         # Two entries per slot hold any episode structure (first observation and goal per slot).
         self.max_capacity = max(self.capacity, 2 * n_slots + 4 * self.n_envs)
 
+    # ------------------------------------------------------------------ pickling
+    # Slot arrays (rows = ring positions) and episode-entry arrays, with the value of a row never written.
+    _SLOT_ARRAYS = (("slot_episode", -1),)
+    _ENTRY_ARRAYS = (("episode_frames", 0), ("entry_env", -1), ("entry_episode", -1), ("entry_start", 0))
+
+    def __getstate__(self) -> dict:
+        """Pickle only the rows written so far: slots are written from 0 up, episode entries too."""
+        state = self.__dict__.copy()
+        written = np.flatnonzero((self.slot_episode >= 0).any(axis=1))
+        rows = int(written[-1]) + 1 if written.size else 0
+        used = np.flatnonzero(self.entry_env >= 0)
+        entries = int(used[-1]) + 1 if used.size else 0
+        state["next_frames"] = self.next_frames[:, :rows]
+        for name in ("obs_refs", "next_refs"):
+            state[name] = {k: v[:rows] for k, v in getattr(self, name).items()}
+        for name, _ in self._SLOT_ARRAYS:
+            state[name] = getattr(self, name)[:rows]
+        for name, _ in self._ENTRY_ARRAYS:
+            state[name] = getattr(self, name)[:entries]
+        state["_pickled_rows"], state["_pickled_entries"] = rows, entries
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        rows = state.pop("_pickled_rows", None)
+        entries = state.pop("_pickled_entries", None)
+        self.__dict__.update(state)
+        if rows is None:  # pickled whole (before trimming existed)
+            return
+        self.next_frames = pad_rows(self.next_frames, self.buffer_size, 0, axis=1)
+        for name in ("obs_refs", "next_refs"):
+            setattr(self, name, {k: pad_rows(v, self.buffer_size, 0) for k, v in getattr(self, name).items()})
+        for name, fill in self._SLOT_ARRAYS:
+            setattr(self, name, pad_rows(getattr(self, name), self.buffer_size, fill))
+        for name, fill in self._ENTRY_ARRAYS:
+            setattr(self, name, pad_rows(getattr(self, name), self.capacity, fill))
+
     # ------------------------------------------------------------------ reading
     def gather(self, refs: np.ndarray) -> np.ndarray:
         """Frames of an array of references, shape ``(*refs.shape, *frame_shape)`` (a new array)."""
@@ -288,3 +324,16 @@ class FrameStore:
         """Frame arrays allocated per transition slot: ring keys plus the episode ring's share."""
         n_slots = self.buffer_size * self.n_envs
         return (len(self.ring_keys) * n_slots + self.capacity) / n_slots
+
+
+def pad_rows(array: np.ndarray, n: int, fill, axis: int = 0) -> np.ndarray:
+    """``array`` extended along ``axis`` to ``n`` rows of ``fill`` (a new array; ``array`` if already ``n``)."""
+    if array.shape[axis] == n:
+        return array
+    shape = list(array.shape)
+    shape[axis] = n
+    out = np.full(shape, fill, dtype=array.dtype)
+    index = [slice(None)] * array.ndim
+    index[axis] = slice(0, array.shape[axis])
+    out[tuple(index)] = array
+    return out

@@ -5,7 +5,7 @@ environment of RIG / Skew-Fit (App. C.5, D): the observation, the achieved goal 
 are 48 x 48 RGB frames of the scene. The desired-goal frame is rendered by setting the simulator to
 the goal state, drawing it and restoring the simulation bit-exactly. How a goal state is written
 into a given simulator is the job of a small :class:`GoalAdapter`; adapters exist for the scenes
-of :mod:`sb3_skewfit.envs.scenes` and for gymnasium-robotics FetchPush / FetchPickAndPlace.
+of :mod:`sb3_skewfit.envs.scenes` and for the gymnasium-robotics Fetch tasks.
 """
 
 from __future__ import annotations
@@ -100,7 +100,7 @@ class SceneGoalAdapter:
 
 
 class FetchGoalAdapter:
-    """Adapter for gymnasium-robotics FetchPush / FetchPickAndPlace: the goal is the object
+    """Adapter for gymnasium-robotics FetchPush / FetchSlide / FetchPickAndPlace: the goal is the object
     position; the goal image shows the object there and the arm where it is now (the Fetch goal
     says nothing about the gripper; pick-and-place goals in the air show a floating object).
 
@@ -152,20 +152,69 @@ class FetchGoalAdapter:
         return {"object_distance": distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
 
 
+class FetchReachGoalAdapter(FetchGoalAdapter):
+    """Adapter for gymnasium-robotics FetchReach: the goal is the gripper position. The goal image
+    shows the arm with its gripper there: the mocap target is put at the goal and the simulation is
+    stepped until the arm has followed it (as Fetch's own reset moves the arm to its start), then
+    the wrapper restores the saved state.
+
+    :param mocap_body: name of the mocap body welded to the gripper
+    :param grip_site: the site whose position is the achieved goal
+    :param settle_steps: simulation steps for the arm to follow the mocap target (done twice)
+    :param camera: default camera (a free camera looking at the gripper's workspace)
+    """
+
+    def __init__(
+        self, mocap_body: str = "robot0:mocap", grip_site: str = "robot0:grip", settle_steps: int = 200, camera: CameraSpec = None
+    ) -> None:
+        super().__init__(camera=camera or {"lookat": (1.3, 0.75, 0.5), "distance": 1.2, "azimuth": 150.0, "elevation": -30.0})
+        self.mocap_body = mocap_body
+        self.grip_site = grip_site
+        self.settle_steps = int(settle_steps)
+
+    def write_goal(self, model: mujoco.MjModel, data: mujoco.MjData, goal_state: np.ndarray) -> None:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, self.mocap_body)
+        if body < 0 or model.body_mocapid[body] < 0:
+            raise ValueError(f"The model has no mocap body named {self.mocap_body!r} (FetchReachGoalAdapter)")
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, self.grip_site)
+        if site < 0:
+            raise ValueError(f"The model has no site named {self.grip_site!r} (FetchReachGoalAdapter)")
+        mocap = model.body_mocapid[body]
+        goal = np.asarray(goal_state[:3], dtype=np.float64)
+        data.mocap_pos[mocap] = goal
+        # The weld holds the gripper body at the target, the grip site a few cm from it: correct once.
+        for _ in range(2):
+            data.qvel[:] = 0.0
+            mujoco.mj_step(model, data, nstep=self.settle_steps)
+            data.mocap_pos[mocap] += goal - data.site_xpos[site]
+
+    def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
+        distance = float(np.linalg.norm(np.asarray(achieved) - np.asarray(desired)))
+        return {"hand_distance": distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
+
+
+#: Free cameras of the Fetch tasks (FetchSlide's goals lie up to 0.7 m beyond the start of the puck).
+FETCH_CAMERAS = {
+    "slide": {"lookat": (1.55, 0.75, 0.42), "distance": 1.5, "azimuth": 180.0, "elevation": -50.0},
+}
+
+
 def default_goal_adapter(env: gym.Env) -> GoalAdapter:
     """Pick the adapter of a known environment.
 
     :param env: the environment to wrap
-    :return: ``env.unwrapped.goal_adapter()`` if the env provides one, a :class:`FetchGoalAdapter`
-        for gymnasium-robotics Fetch envs with an object
+    :return: ``env.unwrapped.goal_adapter()`` if the env provides one; for gymnasium-robotics Fetch
+        envs a :class:`FetchGoalAdapter` (Push, Slide, PickAndPlace) or a
+        :class:`FetchReachGoalAdapter` (Reach)
     :raises TypeError: for any other environment (pass ``adapter=`` explicitly)
     """
     inner = env.unwrapped
     if callable(getattr(inner, "goal_adapter", None)):
         return inner.goal_adapter()
     if type(inner).__module__.startswith("gymnasium_robotics.envs.fetch") or "Fetch" in type(inner).__name__:
-        if getattr(inner, "has_object", False):
-            return FetchGoalAdapter()
+        if not getattr(inner, "has_object", False):
+            return FetchReachGoalAdapter()
+        return FetchGoalAdapter(camera=FETCH_CAMERAS["slide"] if "Slide" in type(inner).__name__ else None)
     raise TypeError(
         f"No goal adapter known for {type(inner).__name__}: pass adapter=... (an object implementing "
         "sb3_skewfit.wrappers.GoalAdapter: write_goal, goal_from_env, set_env_goal, sample_goal, correct_goal, metrics)"

@@ -306,3 +306,35 @@ def test_unseeded_buffer_leaves_the_global_stream_alone():
     np.random.seed(5)
     b, _ = make_buffer()
     assert a.rng.integers(0, 2**31, 4).tolist() == b.rng.integers(0, 2**31, 4).tolist()
+
+
+def test_pickle_of_a_partly_filled_buffer_holds_only_its_filled_part():
+    import pickle
+
+    buf, venv = make_buffer(size=20000, alpha=-1.0)
+    her, _ = make_buffer(HerReplayBuffer, size=20000, venv=venv)
+    obs = fill([buf, her], venv, 37)
+    buf.refresh(QuadraticDensity((N_BITS,)))
+    data = pickle.dumps(buf)
+    assert len(data) < 0.1 * len(pickle.dumps(her))
+    loaded = pickle.loads(data)
+    loaded.set_env(venv)
+    for name in ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length", "log_density", "_in_table"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(buf, name), err_msg=name)
+    for key in buf.observations:
+        np.testing.assert_array_equal(loaded.observations[key], buf.observations[key])
+        np.testing.assert_array_equal(loaded.next_observations[key], buf.next_observations[key])
+    assert loaded.infos.shape == buf.infos.shape and loaded.infos[-1, 0] == {}
+    np.random.seed(0)
+    a = buf.sample(32)
+    np.random.seed(0)
+    b = loaded.sample(32)
+    for key in a.observations:
+        th.testing.assert_close(a.observations[key], b.observations[key], rtol=0, atol=0)
+    th.testing.assert_close(a.rewards, b.rewards, rtol=0, atol=0)
+    fill([buf, loaded], venv, 20, seed=1, start_obs=obs)
+    np.testing.assert_array_equal(loaded.ep_length, buf.ep_length)
+    # A full ring is pickled whole, as HerReplayBuffer.
+    full, venv = make_buffer(size=30)
+    fill([full], venv, 40)
+    assert pickle.loads(pickle.dumps(full)).observations["observation"].shape == full.observations["observation"].shape

@@ -508,3 +508,38 @@ def test_default_ring_grows_instead_of_dropping_short_or_changing_episodes(goal_
         a = her.sample(64)
         np.random.seed(seed)
         assert_same_samples(a, skew.sample(64))
+
+
+def test_pickle_of_a_partly_filled_ring_holds_only_its_filled_part():
+    venv = make_venv(2, shape=(24, 24, 3))
+    skew = make_buffers(venv, size=2000, her=False)
+    ref = Reference(skew)
+    obs = fill([skew], venv, 50, reference=ref)
+    skew.refresh(TinyDensity(venv.observation_space["achieved_goal"].shape))
+    full_bytes = skew.frames.next_frames.nbytes + skew.frames.episode_frames.nbytes
+    data = pickle.dumps(skew)
+    # 50 of 2000 slots written (the pool of prior goals is pickled as it is)
+    assert len(data) - skew.prior_goals.nbytes < 0.1 * full_bytes
+    loaded = pickle.loads(data)
+    loaded.set_env(venv)
+    frames, new = skew.frames, loaded.frames
+    assert new.capacity == frames.capacity and new.next_frames.shape == frames.next_frames.shape
+    for name in ("next_frames", "episode_frames", "entry_env", "entry_episode", "entry_start", "slot_episode"):
+        np.testing.assert_array_equal(getattr(new, name), getattr(frames, name))
+    for key in frames.keys:
+        np.testing.assert_array_equal(new.obs_refs[key], frames.obs_refs[key])
+        np.testing.assert_array_equal(new.next_refs[key], frames.next_refs[key])
+    for name in ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length", "log_density", "_in_table"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(skew, name))
+    assert loaded.infos.shape == skew.infos.shape
+    np.random.seed(0)
+    a = skew.sample(64)
+    np.random.seed(0)
+    assert_same_samples(a, loaded.sample(64))
+    # The copy goes on filling (and wraps) exactly as the original.
+    fill([skew, loaded], venv, 2100, seed=1, start_obs=obs, reference=ref)
+    assert_exact(loaded, ref)
+    np.random.seed(1)
+    a = skew.sample(64)
+    np.random.seed(1)
+    assert_same_samples(a, loaded.sample(64))

@@ -12,12 +12,17 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 import sb3_skewfit.envs  # noqa: F401  (registers the envs)
 from sb3_skewfit import rendering
 from sb3_skewfit.envs.goal_sets import GoalSet, cache_dir, generate_goal_set, goal_set_for
-from sb3_skewfit.envs.scenes import PusherEnv, get_sim_state
+from sb3_skewfit.envs.scenes import PusherEnv, get_sim_state, set_sim_state
 from sb3_skewfit.rendering import OffscreenRenderer, RenderingBackendError, check_gl_backend, make_camera
 from sb3_skewfit.wrappers import ImageGoalWrapper, get_image_goal_wrapper
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
-FETCH_IDS = ["SkewFit/VisualFetchPush-v0", "SkewFit/VisualFetchPickAndPlace-v0"]
+FETCH_IDS = [
+    "SkewFit/VisualFetchPush-v0",
+    "SkewFit/VisualFetchPickAndPlace-v0",
+    "SkewFit/VisualFetchReach-v0",
+    "SkewFit/VisualFetchSlide-v0",
+]
 METRIC = {
     "SkewFit/VisualPusher-v0": "puck_distance",
     "SkewFit/VisualDoor-v0": "angle_difference",
@@ -280,3 +285,22 @@ def test_every_fetch_task_builds_and_steps_without_touching_gymnasium_robotics(t
     assert mujoco_utils.set_joint_qpos is before  # the fix is this env's own, not a global patch
     with pytest.raises(ValueError, match="task must be one of"):
         make_fetch_env("stack")
+
+
+def test_fetch_reach_goal_image_shows_the_gripper_at_the_goal():
+    env = gym.make("SkewFit/VisualFetchReach-v0")
+    wrapper = get_image_goal_wrapper(env)
+    obs, info = env.reset(seed=0)
+    model, data = wrapper.sim_model, wrapper.sim_data
+    state = get_sim_state(model, data)
+    rng = np.random.default_rng(0)
+    goals = [g for g in (wrapper.adapter.sample_goal(wrapper.env, rng) for _ in range(12)) if g[2] > 0.45][:5]
+    for goal in goals:  # goals above the table (FetchReach also draws some the table blocks)
+        wrapper.adapter.write_goal(model, data, goal)
+        mujoco.mj_forward(model, data)
+        assert np.linalg.norm(data.site("robot0:grip").xpos - goal) < 0.01
+        set_sim_state(model, data, state)
+    image = wrapper.render_goal_image(goals[0])
+    np.testing.assert_array_equal(get_sim_state(model, data), state)
+    assert np.abs(image.astype(int) - obs["observation"].astype(int)).mean() > 1  # the arm moved in the picture
+    assert set(wrapper.adapter.metrics(wrapper.env, goals[0], goals[0])) == {"hand_distance", "is_success"}

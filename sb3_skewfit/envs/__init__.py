@@ -32,6 +32,18 @@ _register(
     kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "push"}},
 )
 _register(
+    "SkewFit/VisualFetchReach-v0",
+    _image_goal_env,
+    max_episode_steps=50,
+    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "reach"}},
+)
+_register(
+    "SkewFit/VisualFetchSlide-v0",
+    _image_goal_env,
+    max_episode_steps=50,
+    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "slide"}},
+)
+_register(
     "SkewFit/VisualFetchPickAndPlace-v0",
     _image_goal_env,
     max_episode_steps=50,
