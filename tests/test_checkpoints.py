@@ -11,7 +11,7 @@ import time
 import pytest
 
 from cli_helpers import run_cli
-from sb3_skewfit.checkpoints import atomic_write, complete_sets, resolve_resume
+from sb3_skewfit.checkpoints import atomic_write, complete_sets, resolve_resume, set_is_readable
 
 FAST = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:32",
         "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
@@ -122,3 +122,32 @@ def test_training_killed_at_random_moments_finishes(tmp_path):
     assert (final / "SkewFit-FourRooms-v0.zip").is_file()
     # Every resume started from a later set than the one before: no work was redone.
     assert len(steps_seen) >= 3 and steps_seen == sorted(steps_seen) and len(set(steps_seen)) == len(steps_seen)
+
+
+@pytest.mark.parametrize("kind", ["replay_buffer", "vae", "model", "marker"])
+def test_killed_during_a_write_resumes_from_the_previous_set(kind, tmp_path):
+    """SIGKILL half-way through writing one file of the second set; resume continues from the first."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    helper = os.path.join(os.path.dirname(__file__), "kill_during_write.py")
+    args = ["train", "-n", "600", "-f", "logs", "--save-freq", "200", *RUN, *FAST]
+    proc = subprocess.run([sys.executable, helper, kind, "2", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-3000:]
+    folder = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
+    assert [steps for steps, _ in complete_sets(str(folder))] == [200]
+    # The half-written file is under its temporary name: no final name holds a truncated file.
+    assert not (folder / "rl_model_400_steps.complete").exists()
+    written = {"model": folder / "rl_model_400_steps.zip", "replay_buffer": folder / "rl_model_replay_buffer_400_steps.pkl",
+               "vae": folder / "rl_model_400_steps_vae.pt"}
+    present = {k: str(p) for k, p in written.items() if p.exists()}
+    if "model" in present:
+        assert set_is_readable(present) is None
+    else:
+        for key, path in present.items():
+            assert set_is_readable({"model": str(folder / "rl_model_200_steps.zip"), key: path}) is None
+    result = run_cli(["train", "-n", "200", "-f", "logs", "-i", str(folder), *RUN, *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "resuming from the checkpoint set at 200 steps" in result.stdout
+    data, _, _ = load_from_zip_file(str(tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_2" / "SkewFit-FourRooms-v0.zip"))
+    assert data["num_timesteps"] == 400  # the step count went on from the set it resumed from
