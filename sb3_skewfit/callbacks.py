@@ -31,6 +31,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from sb3_skewfit.buffer import SkewFitReplayBuffer
 from sb3_skewfit.exploration import ExplorationGoalVecEnv, check_goal_source
 from sb3_skewfit.latent import LatentGoalVecEnv, find_latent_env
+from sb3_skewfit.skew import SKEW_PHASE_UNIFORM_FRACTION
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
 
 # A schedule is a list of phases; a phase lasts while (steps since start_step) < until (None: for
@@ -38,9 +39,6 @@ from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, s
 # not ``skew``. In a ``skew`` phase each batch mixes uniform buffer samples (a fraction
 # ``uniform_fraction``, default :data:`SKEW_PHASE_UNIFORM_FRACTION`) with p_skewed samples: Alg. 2
 # l. 29-30 fine-tunes the VAE on uniform data AND on p_skewed data after the MLE phase.
-# Alg. 2 l. 29-30: in the skew phase the VAE is fine-tuned on uniform buffer data and on p_skewed
-# data, one half of each batch each. 0 trains on p_skewed alone (the oracle's Alg. 1 form).
-SKEW_PHASE_UNIFORM_FRACTION = 0.5
 
 SCHEDULES: dict[str, dict[str, Any]] = {
     # App. C.2: batch 256, 1000 batches each time. The first training is MLE: the density estimates

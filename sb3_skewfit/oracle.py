@@ -36,7 +36,14 @@ import torch
 
 from sb3_skewfit.envs.four_rooms import free_cell_mask, project_to_free, step_dynamics
 from sb3_skewfit.metrics import grid_entropy, histogram_2d
-from sb3_skewfit.skew import SIRSampler, check_alpha, effective_sample_size, skew_weights, truncate_weights
+from sb3_skewfit.skew import (
+    SKEW_PHASE_UNIFORM_FRACTION,
+    SIRSampler,
+    check_alpha,
+    effective_sample_size,
+    skew_weights,
+    truncate_weights,
+)
 from sb3_skewfit.vae import LOG_PROB_ESTIMATORS, MlpVAE
 
 #: Env ids the oracle experiment knows how to "reach" goals in.
@@ -86,6 +93,10 @@ class OracleConfig:
     """Adam learning rate of the VAE"""
     buffer_capacity: int | None = None
     """most recent states kept in the buffer; None keeps all of them"""
+    uniform_fraction: float = SKEW_PHASE_UNIFORM_FRACTION
+    """fraction of each VAE batch drawn uniformly from the buffer, the rest from p_skewed (Alg. 2
+    l. 29-30 fine-tunes on uniform data and on p_skewed data; Alg. 1 and C.2 train on p_skewed
+    alone: 0). A deviation from C.2 for stability: see README"""
     max_weight_ratio: float | None = None
     """DEVIATION from the paper, off by default (the paper does not clip the weights): truncate
     the skew weights so that no buffer state gets more than max_weight_ratio / N of p_skewed
@@ -129,6 +140,12 @@ class OracleConfig:
             raise ValueError(
                 f"--buffer-capacity {self.buffer_capacity!r} is not allowed: use an integer >= 1 or None"
             )
+        fraction = self.uniform_fraction
+        if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 <= float(fraction) <= 1.0:
+            raise ValueError(
+                f"--uniform-fraction {fraction!r} is not allowed: use a number in [0, 1] (0 = p_skewed alone, C.2)"
+            )
+        self.uniform_fraction = float(fraction)
         if self.max_weight_ratio is not None and not (
             math.isfinite(float(self.max_weight_ratio)) and float(self.max_weight_ratio) >= 1.0
         ):
@@ -229,9 +246,14 @@ def run_oracle(config: OracleConfig) -> dict:
         sampler = SIRSampler(np.arange(len(buffer)), None if config.alpha == 0 else weights)
         t2 = time.perf_counter()
 
-        # 5. Train on SIR batches from p_skewed (alpha = 0: uniform, MLE).
-        idx = sampler.sample(config.vae_batches * config.batch_size, rng)
-        losses = train_vae(buffer[idx].reshape(config.vae_batches, config.batch_size, 2))
+        # 5. Train on SIR batches from p_skewed (alpha = 0: uniform, MLE), each mixed with uniform
+        # buffer samples (uniform_fraction; Alg. 2 l. 29-30).
+        n_uniform = int(round(config.uniform_fraction * config.batch_size)) if config.alpha != 0 else 0
+        n_skewed = config.batch_size - n_uniform
+        idx = sampler.sample(config.vae_batches * n_skewed, rng).reshape(config.vae_batches, n_skewed)
+        if n_uniform:
+            idx = np.concatenate([rng.integers(0, len(buffer), size=(config.vae_batches, n_uniform)), idx], axis=1)
+        losses = train_vae(buffer[idx])
         t3 = time.perf_counter()
 
         skewed = buffer[sampler.sample(len(buffer), rng)]

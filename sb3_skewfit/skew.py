@@ -14,6 +14,11 @@ import math
 import numpy as np
 
 
+# Alg. 2 l. 29-30: after the first (MLE) training, the VAE is fine-tuned on uniform buffer data and
+# on p_skewed data; here one half of each batch each. 0 trains on p_skewed alone (Alg. 1's form).
+SKEW_PHASE_UNIFORM_FRACTION = 0.5
+
+
 def check_alpha(alpha: float) -> float:
     """Validate the skew exponent: Skew-Fit uses alpha in [-inf, 0] (App. D uses -2.5 for Ant).
 
