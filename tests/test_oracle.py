@@ -10,10 +10,11 @@ from sb3_skewfit import cli
 from sb3_skewfit.oracle import OracleConfig, main, parse_args, run_alphas, run_oracle
 from sb3_skewfit.skew import truncate_weights
 
-# The smallest budget found to separate alpha = -1 from alpha = 0 on each of seeds 0, 1, 2
-# (last buffer entropy: margins 0.055 / 0.095 / 0.12; mean goal entropy over the last 4
-# iterations: 0.08 / 0.14 / 0.17). App. C.2 uses 1000 goals and 1000 batches of 256.
-SMALL_BUDGET = dict(iterations=8, goals_per_iteration=250, vae_batches=100, batch_size=128,
+# The smallest budget found to separate alpha = -1 from alpha = 0 with the default uniform_fraction
+# 0.5 (last buffer entropy: margins 0.057 / 0.089 on seeds 0 / 1; mean goal entropy over the last 4
+# iterations: 0.10 / 0.12; at 8 iterations seed 0 does not separate yet). App. C.2 uses 1000 goals
+# and 1000 batches of 256.
+SMALL_BUDGET = dict(iterations=12, goals_per_iteration=250, vae_batches=100, batch_size=128,
                     init_batches=200)
 
 
@@ -34,7 +35,7 @@ def test_skew_fit_explores_more_than_mle(alpha_comparison):
         return np.mean([r["entropy_goals"] for r in run["iterations"][-4:]])
 
     assert skew["iterations"][-1]["entropy_buffer"] > mle["iterations"][-1]["entropy_buffer"] + 0.03
-    assert late_goal_entropy(skew) > late_goal_entropy(mle) + 0.04
+    assert late_goal_entropy(skew) > late_goal_entropy(mle) + 0.05
     # alpha = 0 is maximum likelihood: uniform SIR, full ESS, the model stays near the start.
     assert all(r["ess_fraction"] == pytest.approx(1.0) for r in mle["iterations"])
     assert all(r["ess_fraction"] < 1.0 for r in skew["iterations"])
@@ -129,6 +130,24 @@ def test_bad_config_values():
         OracleConfig(env_id="Nope-v0")
     with pytest.raises(ValueError, match="--iterations"):
         OracleConfig(iterations=0)
+    for fraction in (-0.1, 1.5, "half", True):
+        with pytest.raises(ValueError, match="--uniform-fraction"):
+            OracleConfig(uniform_fraction=fraction)
+
+
+def test_uniform_fraction_mixes_the_vae_batches(monkeypatch):
+    """Each VAE batch of a skewed iteration holds round(fraction * batch) uniform draws, the rest from SIR."""
+    from sb3_skewfit import oracle
+
+    drawn = []
+    real = oracle.SIRSampler.sample
+    monkeypatch.setattr(oracle.SIRSampler, "sample", lambda self, n, rng: drawn.append(n) or real(self, n, rng))
+    small = dict(iterations=1, goals_per_iteration=50, vae_batches=4, init_batches=2, batch_size=32, verbose=False)
+    run_oracle(OracleConfig(alpha=-1.0, uniform_fraction=0.25, **small))
+    assert drawn[0] == 4 * 24  # the training draws (the next one is the entropy of p_skewed)
+    drawn.clear()
+    run_oracle(OracleConfig(alpha=-1.0, uniform_fraction=0.0, **small))
+    assert drawn[0] == 4 * 32  # C.2: p_skewed alone
 
 
 def test_cli_reports_bad_alpha_in_one_line_and_exits_2(capsys):
