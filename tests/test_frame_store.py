@@ -341,6 +341,14 @@ class TinyDensity:
         return th.full((n, *self.input_shape), 128.0)
 
 
+def assert_same_draws(a, b, seed, n=64):
+    """The same global seed gives the same samples from buffers a and b."""
+    np.random.seed(seed)
+    first = a.sample(n)
+    np.random.seed(seed)
+    assert_same_samples(first, b.sample(n))
+
+
 def test_pickle_round_trip():
     venv = make_venv(2)
     skew, her = make_buffers(venv, size=60, episode_frames_capacity=200)
@@ -358,17 +366,11 @@ def test_pickle_round_trip():
     np.testing.assert_array_equal(loaded.log_density, skew.log_density)
     np.testing.assert_array_equal(loaded._sir.cdf, skew._sir.cdf)
     np.testing.assert_array_equal(loaded.prior_goals, skew.prior_goals)
-    np.random.seed(0)
-    a = skew.sample(64)
-    np.random.seed(0)
-    assert_same_samples(a, loaded.sample(64))
+    assert_same_draws(skew, loaded, 0)
     # Episodes in progress continue identically in the copy.
     fill([skew, loaded], venv, 40, seed=1, start_obs=obs, reference=ref)
     assert_exact(loaded, ref)
-    np.random.seed(1)
-    a = skew.sample(64)
-    np.random.seed(1)
-    assert_same_samples(a, loaded.sample(64))
+    assert_same_draws(skew, loaded, 1)
 
 
 def test_truncate_last_trajectory_after_load_matches_her():
@@ -532,14 +534,8 @@ def test_pickle_of_a_partly_filled_ring_holds_only_its_filled_part():
     for name in ("actions", "rewards", "dones", "timeouts", "ep_start", "ep_length", "log_density", "_in_table"):
         np.testing.assert_array_equal(getattr(loaded, name), getattr(skew, name))
     assert loaded.infos.shape == skew.infos.shape
-    np.random.seed(0)
-    a = skew.sample(64)
-    np.random.seed(0)
-    assert_same_samples(a, loaded.sample(64))
+    assert_same_draws(skew, loaded, 0)
     # The copy goes on filling (and wraps) exactly as the original.
     fill([skew, loaded], venv, 2100, seed=1, start_obs=obs, reference=ref)
     assert_exact(loaded, ref)
-    np.random.seed(1)
-    a = skew.sample(64)
-    np.random.seed(1)
-    assert_same_samples(a, loaded.sample(64))
+    assert_same_draws(skew, loaded, 1)
