@@ -4,8 +4,10 @@ Each (layout, seed, alpha) is one ``run_oracle`` at the C.2 budget (1000 goals a
 batches of 256 per iteration, IWAE with N = 10) with the package defaults otherwise. The grid is
 resumable: a run whose ``<out>/runs/<layout>_seed<s>_alpha<a>.json`` exists is skipped, so the
 same command after an interruption finishes it (an interrupted run starts again; one run takes
-minutes). The report is a markdown table of the normalised goal entropy per run (maximum over the
-iterations and mean of the last 5) against the targets, and a PNG of the curves.
+minutes). Several invocations of the same grid on one machine split its runs: a run another live
+process holds (``.lock``) is skipped. The report is a markdown table of the normalised goal entropy
+per run (maximum over the iterations and mean of the last 5) against the targets, and a PNG of the
+curves.
 
     python benchmarks/bench_oracle_layouts.py --seeds 0 1 2 3 4 --layouts four_rooms u_shape serpentine --jobs 2
 """
@@ -36,12 +38,42 @@ def run_path(out: str, layout: str, seed: int, alpha: float) -> str:
     return os.path.join(out, "runs", f"{layout}_seed{seed}_alpha{alpha:g}.json")
 
 
-def run_one(out: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict:
-    """One oracle run, or its stored result."""
+def _claim(path: str) -> bool:
+    """Take the run at ``path`` for this process: False if another live process is running it
+    (two invocations of the same grid share its runs instead of repeating them)."""
+    lock = path + ".lock"
+    os.makedirs(os.path.dirname(lock), exist_ok=True)
+    try:
+        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+    except FileExistsError:
+        try:
+            with open(lock) as f:
+                os.kill(int(f.read().strip() or 0), 0)
+            return False  # its owner is alive
+        except (ProcessLookupError, ValueError):
+            os.remove(lock)  # left by a process that died: take it over
+            return _claim(path)
+    with os.fdopen(fd, "w") as f:
+        f.write(str(os.getpid()))
+    return True
+
+
+def run_one(out: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict | None:
+    """One oracle run, or its stored result; None if another process is running it now."""
     path = run_path(out, layout, seed, alpha)
     if os.path.isfile(path):
         with open(path) as f:
             return json.load(f)
+    if not _claim(path):
+        print(f"{layout} seed {seed} alpha {alpha:g}: running in another process, skipped", flush=True)
+        return None
+    try:
+        return _run(path, layout, seed, alpha, iterations, overrides)
+    finally:
+        os.remove(path + ".lock")
+
+
+def _run(path: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict:
     config = OracleConfig(alpha=alpha, seed=seed, iterations=iterations, env_kwargs={"walls": layout},
                           verbose=False, **overrides)
     start = time.time()
@@ -131,7 +163,7 @@ def main(argv: list[str] | None = None) -> None:
     else:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             futures = [pool.submit(run_one, args.results, *g, args.iterations, overrides) for g in grid]
-            records = [f.result() for f in futures]
+            records = [r for r in (f.result() for f in futures) if r is not None]
     defaults = dataclasses.asdict(OracleConfig())
     lines = [f"Command: `{command_line(argv)}`", "",
              f"Oracle defaults: uniform_fraction {overrides.get('uniform_fraction', defaults['uniform_fraction'])}, "
