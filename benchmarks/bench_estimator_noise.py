@@ -41,8 +41,7 @@ def load_run(folder: str):
     from sb3_skewfit.vae import load_vae
 
     run = sorted(glob.glob(os.path.join(folder, "sac", "*")))[-1] if os.path.isdir(os.path.join(folder, "sac")) else folder
-    vae = load_vae(os.path.join(run, "vae.pt"))
-    vae = vae[0] if isinstance(vae, tuple) else vae
+    vae, _ = load_vae(os.path.join(run, "vae.pt"))
     buffer = load_from_pkl(os.path.join(run, "replay_buffer.pkl"))
     n = buffer.buffer_size if buffer.full else buffer.pos
     states = buffer.next_observations["achieved_goal"][:n].reshape(-1, buffer.next_observations["achieved_goal"].shape[-1])

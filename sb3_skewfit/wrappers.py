@@ -108,6 +108,9 @@ class FetchGoalAdapter:
     :param camera: default camera (a free camera looking over the table)
     """
 
+    #: name of the goal distance in :meth:`metrics`
+    distance_metric = "object_distance"
+
     def __init__(self, object_joint: str = "object0:joint", camera: CameraSpec = None) -> None:
         self.object_joint = object_joint
         self.default_camera = camera or {"lookat": (1.3, 0.75, 0.42), "distance": 0.72, "azimuth": 150.0, "elevation": -45.0}
@@ -149,7 +152,7 @@ class FetchGoalAdapter:
 
     def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
         distance = float(np.linalg.norm(np.asarray(achieved) - np.asarray(desired)))
-        return {"object_distance": distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
+        return {self.distance_metric: distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
 
 
 class FetchReachGoalAdapter(FetchGoalAdapter):
@@ -163,6 +166,8 @@ class FetchReachGoalAdapter(FetchGoalAdapter):
     :param settle_steps: simulation steps for the arm to follow the mocap target (done twice)
     :param camera: default camera (a free camera looking at the gripper's workspace)
     """
+
+    distance_metric = "hand_distance"
 
     def __init__(
         self, mocap_body: str = "robot0:mocap", grip_site: str = "robot0:grip", settle_steps: int = 200, camera: CameraSpec = None
@@ -187,10 +192,6 @@ class FetchReachGoalAdapter(FetchGoalAdapter):
             data.qvel[:] = 0.0
             mujoco.mj_step(model, data, nstep=self.settle_steps)
             data.mocap_pos[mocap] += goal - data.site_xpos[site]
-
-    def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
-        distance = float(np.linalg.norm(np.asarray(achieved) - np.asarray(desired)))
-        return {"hand_distance": distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
 
 
 #: Free cameras of the Fetch tasks (FetchSlide's goals lie up to 0.7 m beyond the start of the puck).
