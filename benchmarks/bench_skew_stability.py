@@ -1,6 +1,9 @@
-"""Is p_skewed density or Monte-Carlo noise? Skew-Fit's goal distribution during RL on Four Rooms.
+"""Is p_skewed density or Monte-Carlo noise? Skew-Fit's goal distribution during RL.
 
-SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml), once with the VAE
+``--task four_rooms``: SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml).
+``--task visual_door``: RIG + Skew-Fit from pixels with the ``SkewFit/VisualDoor-v0#cpu`` profile
+(ConvVAE latent 16, N = 4, alpha = -1/2, MLE 200 batches every 500 steps for 2K steps after the
+first 1K, then 100 skewed batches every 500 steps). Each task runs once with the VAE
 fine-tuned on p_skewed samples alone after the MLE phase (``uniform_fraction=0``, how the package
 trained it before) and once as Alg. 2 l. 29-30 (half uniform, half p_skewed per batch, the default).
 At every VAE update it records what the buffer logs as ``skew/*`` and ``goals/*``:
@@ -11,7 +14,10 @@ At every VAE update it records what the buffer logs as ``skew/*`` and ``goals/*`
 - ``log_density_noise``: mean |delta log q| of those two estimates (nats);
 - ``skewed_entropy`` / ``visited_entropy``: normalised grid entropy of p_skewed goals / stored states.
 
+(The grid entropies exist for Four Rooms only: a latent task has no grid.)
+
 Usage: python benchmarks/bench_skew_stability.py --steps 8000 --seeds 0 1 --jobs 2
+       python benchmarks/bench_skew_stability.py --task visual_door --steps 5000 --seeds 0 --jobs 2
 """
 
 from __future__ import annotations
@@ -28,7 +34,9 @@ MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5}
 KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
 
 
-def run(mode: str, seed: int, steps: int) -> dict:
+def run(mode: str, seed: int, steps: int, task: str = "four_rooms") -> dict:
+    if task == "visual_door":
+        return run_visual_door(mode, seed, steps)
     import torch as th
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_util import make_vec_env
@@ -60,20 +68,59 @@ def run(mode: str, seed: int, steps: int) -> dict:
     return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
 
 
+def run_visual_door(mode: str, seed: int, steps: int) -> dict:
+    """The ``SkewFit/VisualDoor-v0#cpu`` values of zoo_configs/sac.yml, with the skewed phase's uniform fraction set."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit import SkewFitReplayBuffer, VAETrainingCallback
+    from sb3_skewfit.latent import LatentGoalVecEnv
+
+    th.set_num_threads(1)
+    th.manual_seed(seed)
+    env = LatentGoalVecEnv(make_vec_env("SkewFit/VisualDoor-v0", seed=seed), latent_dim=16, beta=1.0,
+                           source="skewed", device="cpu", seed=seed)
+    model = SAC(
+        "MultiInputPolicy", env, learning_rate=1e-3, tau=0.001, gamma=0.99, batch_size=128, gradient_steps=1,
+        buffer_size=20_000, learning_starts=1000, seed=seed, device="cpu", policy_kwargs=dict(net_arch=[400, 300]),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3,
+                                  skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision="auto",
+                                  n_importance_samples=4),
+    )
+    schedule = [
+        {"until": 2000, "every": 500, "batches": 200, "skew": False},
+        {"until": None, "every": 500, "batches": 100, "skew": True, "uniform_fraction": MODES[mode]},
+    ]
+    callback = VAETrainingCallback(schedule=schedule, batch_size=32, start_step=1000, model_class="conv",
+                                   device="cpu", log_images=0)
+    start = time.time()
+    model.learn(steps, callback=callback)
+    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    env.close()
+    return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=8000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", default="benchmarks/results/skew_stability_four_rooms.json")
+    parser.add_argument("--task", choices=["four_rooms", "visual_door"], default="four_rooms")
+    parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>.json")
     args = parser.parse_args()
+    args.out = args.out or f"benchmarks/results/skew_stability_{args.task}.json"
     runs = [(m, s) for m in MODES for s in args.seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs)))
+        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs), [args.task] * len(runs)))
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
-    print(f"SAC + Skew-Fit on SkewFit/FourRooms-v0, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
+    env_id = {"four_rooms": "SkewFit/FourRooms-v0", "visual_door": "SkewFit/VisualDoor-v0#cpu"}[args.task]
+    print(f"SAC + Skew-Fit on {env_id}, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
           "mean over updates and seeds (min - max over updates)\n")
     print("| VAE training after the MLE phase | " + " | ".join(k.split("/")[1] for k in KEYS) + " |")
     print("|---|" + "---|" * len(KEYS))

@@ -1,5 +1,5 @@
 """``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
-``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the
+``sweep`` (many ``train`` runs, resumable, locally or on Ray: :mod:`sb3_skewfit.sweep`), ``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the
 Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
@@ -490,8 +490,15 @@ def cmd_plot(argv: list[str]) -> None:
     plot_main(argv)
 
 
+def cmd_sweep(argv: list[str]) -> None:
+    from sb3_skewfit.sweep import main as sweep_main
+
+    sweep_main(argv)
+
+
 COMMANDS = {
     "train": cmd_train,
+    "sweep": cmd_sweep,
     "enjoy": cmd_enjoy,
     "record-video": cmd_record_video,
     "oracle": cmd_oracle,
