@@ -34,9 +34,9 @@ MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5}
 KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
 
 
-def run(mode: str, seed: int, steps: int, task: str = "four_rooms") -> dict:
+def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance_samples: int = 4) -> dict:
     if task == "visual_door":
-        return run_visual_door(mode, seed, steps)
+        return run_visual_door(mode, seed, steps, n_importance_samples)
     import torch as th
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_util import make_vec_env
@@ -68,8 +68,9 @@ def run(mode: str, seed: int, steps: int, task: str = "four_rooms") -> dict:
     return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
 
 
-def run_visual_door(mode: str, seed: int, steps: int) -> dict:
-    """The ``SkewFit/VisualDoor-v0#cpu`` values of zoo_configs/sac.yml, with the skewed phase's uniform fraction set."""
+def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int = 4) -> dict:
+    """The ``SkewFit/VisualDoor-v0#cpu`` values of zoo_configs/sac.yml (N = 4; Table 2's N = 10 with
+    ``n_importance_samples``), with the skewed phase's uniform fraction set."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch as th
     from stable_baselines3 import SAC
@@ -89,7 +90,7 @@ def run_visual_door(mode: str, seed: int, steps: int) -> dict:
         replay_buffer_class=SkewFitReplayBuffer,
         replay_buffer_kwargs=dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3,
                                   skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision="auto",
-                                  n_importance_samples=4),
+                                  n_importance_samples=n_importance_samples),
     )
     schedule = [
         {"until": 2000, "every": 500, "batches": 200, "skew": False},
@@ -101,7 +102,8 @@ def run_visual_door(mode: str, seed: int, steps: int) -> dict:
     model.learn(steps, callback=callback)
     history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
     env.close()
-    return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
+    return {"mode": mode, "seed": seed, "n_importance_samples": n_importance_samples, "history": history,
+            "time_s": time.time() - start}
 
 
 def main() -> None:
@@ -110,21 +112,26 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--task", choices=["four_rooms", "visual_door"], default="four_rooms")
-    parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>.json")
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES))
+    parser.add_argument("--n-importance-samples", type=int, default=4, help="visual_door: N of log q (#cpu: 4; Table 2: 10)")
+    parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>[_n<N>].json")
     args = parser.parse_args()
-    args.out = args.out or f"benchmarks/results/skew_stability_{args.task}.json"
-    runs = [(m, s) for m in MODES for s in args.seeds]
+    suffix = f"_n{args.n_importance_samples}" if args.task == "visual_door" and args.n_importance_samples != 4 else ""
+    args.out = args.out or f"benchmarks/results/skew_stability_{args.task}{suffix}.json"
+    runs = [(m, s) for m in args.modes for s in args.seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs), [args.task] * len(runs)))
+        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs), [args.task] * len(runs),
+                                [args.n_importance_samples] * len(runs)))
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
-    env_id = {"four_rooms": "SkewFit/FourRooms-v0", "visual_door": "SkewFit/VisualDoor-v0#cpu"}[args.task]
+    env_id = {"four_rooms": "SkewFit/FourRooms-v0",
+              "visual_door": f"SkewFit/VisualDoor-v0#cpu, N = {args.n_importance_samples}"}[args.task]
     print(f"SAC + Skew-Fit on {env_id}, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
           "mean over updates and seeds (min - max over updates)\n")
     print("| VAE training after the MLE phase | " + " | ".join(k.split("/")[1] for k in KEYS) + " |")
     print("|---|" + "---|" * len(KEYS))
-    for mode in MODES:
+    for mode in args.modes:
         rows = [h for r in results if r["mode"] == mode for h in r["history"]]
         cells = []
         for k in KEYS:

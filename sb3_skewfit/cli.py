@@ -173,6 +173,11 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
                     raise CLIError(f"no hyperparameters for {env_id} in {self.config}: entries are {sorted(entries)}")
                 key = "default"
             entry = dict(entries[key])
+            # ``-params replay_buffer_kwargs.alpha:-0.5``: one keyword of a dict-valued entry.
+            dotted = {k: v for k, v in (self.custom_hyperparams or {}).items() if "." in k}
+            for k in dotted:
+                del self.custom_hyperparams[k]
+            entry = apply_dotted_params(entry, dotted, f"{key} in {self.config}")
             # Not an rl_zoo3 key: the evaluation env's kwargs on top of env_kwargs.
             eval_env_kwargs = entry.pop("eval_env_kwargs", None) or {}
             if not isinstance(eval_env_kwargs, dict):
@@ -280,6 +285,29 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
     return SkewFitExperimentManager
 
 
+def apply_dotted_params(entry: dict[str, Any], dotted: dict[str, Any], where: str) -> dict[str, Any]:
+    """``{"replay_buffer_kwargs.alpha": -0.5}`` sets one keyword of a dict-valued config entry.
+
+    The entry may hold the dict as a mapping or as the zoo's Python string (``"dict(alpha=-1.0, ...)"``,
+    evaluated later by rl_zoo3); a string becomes ``"dict(<original>, **{'alpha': -0.5})"``.
+    """
+    entry = dict(entry)
+    for dotted_key, value in dotted.items():
+        name, _, keyword = dotted_key.partition(".")
+        if not keyword or "." in keyword or not keyword.isidentifier():
+            raise CLIError(f"-params {dotted_key}: use NAME.KEYWORD:VALUE with one dot (e.g. replay_buffer_kwargs.alpha:-0.5)")
+        current = entry.get(name)
+        if current is None:
+            entry[name] = {keyword: value}
+        elif isinstance(current, dict):
+            entry[name] = {**current, keyword: value}
+        elif isinstance(current, str) and current.strip().startswith("dict("):
+            entry[name] = f"dict({current.strip()}, **{{{keyword!r}: {value!r}}})"
+        else:
+            raise CLIError(f"-params {dotted_key}: {name} of {where} is {current!r}, not a dict: set all of it with -params {name}:...")
+    return entry
+
+
 def replay_buffer_checkpoint_for(agent_path: str) -> str | None:
     """``rl_model_replay_buffer_<steps>_steps.pkl`` beside an ``rl_model_<steps>_steps.zip``, or None."""
     name = os.path.basename(agent_path)
@@ -343,6 +371,7 @@ def cmd_train(argv: list[str]) -> None:
         # One torch thread: these small-batch networks ran 5x slower with torch's default of one
         # thread per core on a 2-core machine (threads fight over the cores with the env and VAE).
         rest = [*rest, "--num-threads", "1"]
+    _check_optimize_dependencies(rest)
     if args.help:
         print(TRAIN_HELP)
         print("rl_zoo3 flags (all accepted):\n")
@@ -362,6 +391,20 @@ def cmd_train(argv: list[str]) -> None:
     _save_on_sigterm()
     sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
     rl_zoo3.train.train()
+
+
+def _check_optimize_dependencies(rest: list[str]) -> None:
+    """``--optimize`` (rl_zoo3's Optuna search) needs pandas for its report and a driver for a
+    PostgreSQL ``--storage``: say so before the search starts, not after its trials."""
+    if not any(a == "-optimize" or a.startswith("--optimize") for a in rest):
+        return
+    import importlib.util
+
+    if importlib.util.find_spec("pandas") is None:
+        raise CLIError("--optimize writes its report with pandas: pip install 'sb3_skewfit[optimize]'")
+    storage = next((rest[i + 1] for i, a in enumerate(rest[:-1]) if a == "--storage"), "")
+    if storage.startswith("postgresql") and importlib.util.find_spec("psycopg") is None:
+        raise CLIError(f"--storage {storage.split('@')[-1]}: PostgreSQL storage needs psycopg: pip install 'sb3_skewfit[optimize]'")
 
 
 def _save_on_sigterm() -> None:

@@ -23,8 +23,8 @@ spread over seeds, one panel per env) as PNG, and a markdown table of final metr
 
 The sweep file (YAML; each key can also be given as a flag)::
 
-    name: four_rooms                 # optional; out defaults to sweeps/<name>
-    out: sweeps/four_rooms
+    name: four_rooms                 # optional; out defaults to logs/sweeps/<name>
+    out: logs/sweeps/four_rooms
     algos: [sac]
     envs: [SkewFit/FourRooms-v0]
     variants: [null, mle, her]       # null: the env id's own entry (Skew-Fit)
@@ -169,7 +169,7 @@ class Sweep:
             raise SweepError(f"sweep file {path}: unknown keys {sorted(unknown)} (known: {sorted(known)})")
         data.update({k: v for k, v in overrides.items() if v is not None})
         if "out" not in data:
-            data["out"] = os.path.join("sweeps", data.get("name") or os.path.splitext(os.path.basename(path))[0])
+            data["out"] = os.path.join("logs", "sweeps", data.get("name") or os.path.splitext(os.path.basename(path))[0])
         return cls(**data)
 
     def runs(self) -> list[RunSpec]:
@@ -430,8 +430,9 @@ def config_alpha(folders: list[str]) -> float | None:
                 text = f.read()
             if "SkewFitReplayBuffer" not in text:
                 return None
-            match = re.search(r"\balpha=(-?[0-9.]+(?:e-?[0-9]+)?)", text)
-            return float(match.group(1)) if match else -1.0  # the buffer's default
+            # The last setting wins: "dict(dict(alpha=-1.0, ...), **{'alpha': -0.5})" is -0.5.
+            found = re.findall(r"(?:\balpha=|'alpha': )(-?[0-9.]+(?:e-?[0-9]+)?)", text)
+            return float(found[-1]) if found else -1.0  # the buffer's default
     return None
 
 
@@ -634,7 +635,7 @@ def main(argv: list[str] | None = None) -> None:
         epilog="Re-running the same command finishes an interrupted sweep; --report aggregates it.",
     )
     parser.add_argument("sweep_file", nargs="?", help="a sweep YAML (keys as in the flags below)")
-    parser.add_argument("--out", default=None, help="the sweep folder (default: sweeps/<sweep file name>)")
+    parser.add_argument("--out", default=None, help="the sweep folder (default: logs/sweeps/<name>)")
     parser.add_argument("--algos", nargs="+", default=None)
     parser.add_argument("--envs", nargs="+", default=None)
     parser.add_argument("--variants", nargs="+", default=None, help="config variants; 'default' is the env id's entry")

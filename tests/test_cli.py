@@ -179,3 +179,27 @@ def test_sigterm_saves_the_model_and_vae(tmp_path):
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr[-2000:]
     assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file() and (run_dir / "vae.pt").is_file()
+
+
+def test_dotted_params_set_one_keyword_of_a_dict_entry():
+    from sb3_skewfit.cli import apply_dotted_params
+
+    entry = {"replay_buffer_kwargs": "dict(alpha=-1.0, n_importance_samples=10)", "env_kwargs": {"reward_type": "sparse"}}
+    out = apply_dotted_params(entry, {"replay_buffer_kwargs.alpha": -0.5, "env_kwargs.n_rooms": 4, "policy_kwargs.x": 1}, "E")
+    assert eval(out["replay_buffer_kwargs"]) == {"alpha": -0.5, "n_importance_samples": 10}
+    assert out["env_kwargs"] == {"reward_type": "sparse", "n_rooms": 4} and out["policy_kwargs"] == {"x": 1}
+    assert entry["env_kwargs"] == {"reward_type": "sparse"}  # the config entry itself is untouched
+    with pytest.raises(CLIError, match="gamma of E is 0.95, not a dict"):
+        apply_dotted_params({"gamma": 0.95}, {"gamma.x": 1}, "E")
+    with pytest.raises(CLIError, match="one dot"):
+        apply_dotted_params(entry, {"a.b.c": 1}, "E")
+
+
+def test_dotted_params_reach_the_trained_buffer(tmp_path):
+    result = run(["train", "-n", "200", "--seed", "0", "-f", "logs", "--final-eval-episodes", "0", "--eval-freq", "-1",
+                  *FAST, "replay_buffer_kwargs.alpha:-0.25", "--save-replay-buffer"], tmp_path)
+    assert result.returncode == 0, result.stderr[-2000:]
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    buffer = load_from_pkl(str(tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1" / "replay_buffer.pkl"))
+    assert buffer.alpha == -0.25 and buffer.n_importance_samples == 10  # the rest of the config's kwargs kept

@@ -48,7 +48,7 @@ def test_sweep_file_gives_every_combination(tmp_path):
     assert len(runs) == 2 * 2 * 3 * 2  # algos x variants x seeds x overrides (one env)
     assert len({r.run_id for r in runs}) == len(runs)
     assert [r.seed for r in runs[:8]] == [0] * 8  # seed-major
-    assert sweep.out == os.path.join("sweeps", "tiny")
+    assert sweep.out == os.path.join("logs", "sweeps", "tiny")
     b = next(r for r in runs if r.override == "b" and r.variant == "mle" and r.algo == "td3")
     cmd = b.train_command("LOGS")
     assert cmd[cmd.index("-params") + 1:] == ["gamma:0.9"]
@@ -223,3 +223,19 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
             os.killpg(worker.pid, signal.SIGKILL)
         subprocess.run([ray_bin, "stop", "--force"], env=env, capture_output=True, timeout=120)
         shutil.rmtree(temp, ignore_errors=True)
+
+
+def test_bundled_sweeps_name_existing_configs():
+    from sb3_skewfit.cli import config_dir, load_config, variant_key
+
+    folder = os.path.join(os.path.dirname(__file__), "..", "sweeps")
+    files = sorted(f for f in os.listdir(folder) if f.endswith(".yml"))
+    assert {"four_rooms.yml", "fig10_alpha.yml", "fig9_algos.yml"} <= set(files)
+    for name in files:
+        sweep = Sweep.from_file(os.path.join(folder, name))
+        for spec in sweep.runs():
+            entries = load_config(os.path.join(config_dir(), f"{spec.algo}.yml"))
+            assert variant_key(spec.env, spec.variant) in entries, (name, spec.run_id)
+            for p in spec.params:  # dotted overrides name a dict-valued entry
+                key = p.split(":")[0].split(".")[0]
+                assert key in entries[variant_key(spec.env, spec.variant)], (name, p)

@@ -1,0 +1,20 @@
+# Fig. 10: the skew exponent alpha on Visual Door and Visual Pusher (RIG + Skew-Fit entries of
+# zoo_configs/sac.yml; only the buffer's alpha changes), 3 seeds. The paper: every alpha < 0 beats 0.
+# At the paper's setting (Table 2: batch 1024, 2 updates per step) this needs a GPU per run
+# (gpus_per_run: 1 on a Ray cluster); on CPUs add `variants: [cpu]` for the two-core profile.
+#   sb3_skewfit sweep sweeps/fig10_alpha.yml [--ray-address auto]
+name: fig10_alpha
+algos: [sac]
+envs: [SkewFit/VisualDoor-v0, SkewFit/VisualPusher-v0]
+variants: [null]
+seeds: [0, 1, 2]
+n_timesteps: 100000
+save_freq: 5000
+overrides:
+  alpha-1: ["replay_buffer_kwargs.alpha:-1.0"]
+  alpha-0.75: ["replay_buffer_kwargs.alpha:-0.75"]
+  alpha-0.5: ["replay_buffer_kwargs.alpha:-0.5"]
+  alpha-0.25: ["replay_buffer_kwargs.alpha:-0.25"]
+  alpha0: ["replay_buffer_kwargs.alpha:0.0"]
+train_args: ["--eval-freq", "5000", "--eval-episodes", "20", "--final-eval-episodes", "50", "--verbose", "0"]
+gpus_per_run: 0
