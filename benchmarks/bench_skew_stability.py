@@ -1,7 +1,8 @@
 """Is p_skewed density or Monte-Carlo noise? Skew-Fit's goal distribution during RL.
 
 ``--task four_rooms``: SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml).
-``--task visual_door``: RIG + Skew-Fit from pixels with the ``SkewFit/VisualDoor-v0#cpu`` profile
+``--task point_maze``: the same on Gymnasium-Robotics' PointMaze_UMaze-v3 (a state task from
+outside the package). ``--task visual_door``: RIG + Skew-Fit from pixels with the ``SkewFit/VisualDoor-v0#cpu`` profile
 (ConvVAE latent 16, N = 4, alpha = -1/2, MLE 200 batches every 500 steps for 2K steps after the
 first 1K, then 100 skewed batches every 500 steps). Each task runs once with the VAE
 fine-tuned on p_skewed samples alone after the MLE phase (``uniform_fraction=0``, how the package
@@ -37,6 +38,8 @@ KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goa
 def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance_samples: int = 4) -> dict:
     if task == "visual_door":
         return run_visual_door(mode, seed, steps, n_importance_samples)
+    if task == "point_maze":
+        return run_point_maze(mode, seed, steps)
     import torch as th
     from stable_baselines3 import SAC
     from stable_baselines3.common.env_util import make_vec_env
@@ -62,6 +65,39 @@ def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance
         {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": fraction},
     ]
     callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1))
+    start = time.time()
+    model.learn(steps, callback=callback)
+    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
+
+
+def run_point_maze(mode: str, seed: int, steps: int) -> dict:
+    """SAC + Skew-Fit on Gymnasium-Robotics' ``PointMaze_UMaze-v3`` (sparse reward, 100-step
+    episodes) with the Four Rooms VAE setting; its positions lie in [-2, 2]^2 (the VAE's input bounds)."""
+    import gymnasium as gym
+    import gymnasium_robotics
+    import torch as th
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from sb3_skewfit import ExplorationGoalVecEnv, SkewFitReplayBuffer, VAETrainingCallback
+
+    gym.register_envs(gymnasium_robotics)
+    th.set_num_threads(1)
+    env = ExplorationGoalVecEnv(
+        make_vec_env("PointMaze_UMaze-v3", seed=seed, env_kwargs=dict(max_episode_steps=100)), source="skewed"
+    )
+    model = SAC(
+        "MultiInputPolicy", env, learning_rate=1e-3, gamma=0.95, batch_size=256, buffer_size=100_000,
+        learning_starts=1000, seed=seed, policy_kwargs=dict(net_arch=[256, 256]),
+        replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
+    )
+    schedule = [
+        {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
+        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": MODES[mode]},
+    ]
+    callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(
+        latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1, input_low=[-2.0, -2.0], input_high=[2.0, 2.0]))
     start = time.time()
     model.learn(steps, callback=callback)
     history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
@@ -111,7 +147,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=8000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--task", choices=["four_rooms", "visual_door"], default="four_rooms")
+    parser.add_argument("--task", choices=["four_rooms", "visual_door", "point_maze"], default="four_rooms")
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES))
     parser.add_argument("--n-importance-samples", type=int, default=4, help="visual_door: N of log q (#cpu: 4; Table 2: 10)")
     parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>[_n<N>].json")
@@ -125,7 +161,7 @@ def main() -> None:
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
-    env_id = {"four_rooms": "SkewFit/FourRooms-v0",
+    env_id = {"four_rooms": "SkewFit/FourRooms-v0", "point_maze": "PointMaze_UMaze-v3",
               "visual_door": f"SkewFit/VisualDoor-v0#cpu, N = {args.n_importance_samples}"}[args.task]
     print(f"SAC + Skew-Fit on {env_id}, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
           "mean over updates and seeds (min - max over updates)\n")

@@ -1,0 +1,289 @@
+"""App. B.2: a VAE trained on an imbalanced Visual Door dataset, with and without Skew-Fit.
+
+Two experiments of the paper, one command each:
+
+- ``table1`` (Table 1, Fig. 7): three ConvVAEs, evaluated by their negative log-likelihood on a
+  uniform dataset of door images: MLE on uniform door images (the oracle), Skew-Fit on the
+  imbalanced dataset, and MLE on the imbalanced dataset. The paper: 20175.4 / 20175.9 / 20178.03.
+- ``fig11`` (Fig. 11): gradient variance, averaged over the parameters, over the last epoch of VAE
+  training on the imbalanced data: Skew-Fit with SIR (batches drawn from p_skewed), Skew-Fit with
+  importance sampling (uniform batches, each sample's loss weighted by p_skewed / uniform) and MLE,
+  for several alpha. The paper: IS explodes for large |alpha| (numerically unstable below -1), SIR
+  stays close to MLE.
+
+Data (App. B.2): the imbalanced dataset is the observations of a random policy in
+``SkewFit/VisualDoor-v0`` (mostly closed door); the uniform dataset is the env's goal images, hand
+position and door angle drawn uniformly (``generate_goal_set``), a training set and a separate
+test set. The model is the package's visual VAE: ConvVAE (App. C.5), latent 16, beta 1, Adam 1e-3,
+batches of 64. Skew-Fit recomputes log q of every training image (IWAE, N = 10, App. C.1) every
+``--refresh-every`` batches and draws batches with weight q^alpha (Eq. 3, SIR); its first
+``--refresh-every`` batches are MLE, since log q needs a model. The NLL is -log q on the test set,
+IWAE with ``--eval-samples`` latents, in nats per image under the ConvVAE's Gaussian decoder in its
+normalised pixel space (the paper's NLL is a different pixel likelihood and scale: compare the
+ordering, not the value).
+
+Usage: python benchmarks/bench_vae_skew_dataset.py table1 [--batches 1500] [--seeds 0 1] [--alpha -0.5]
+       python benchmarks/bench_vae_skew_dataset.py fig11 [--alphas -0.25 -0.5 -1 -1.5 -2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _report import add_output_args, command_line, emit  # noqa: E402
+
+OPEN_ANGLE = 0.05  # rad: a frame shows an open door above this
+
+
+def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Random-policy frames (imbalanced) and uniform goal images (train, test), with door angles."""
+    import gymnasium as gym
+
+    import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit.envs.goal_sets import generate_goal_set
+
+    env = gym.make("SkewFit/VisualDoor-v0")
+    env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    frames, angles = [], []
+    for _ in range(n_imbalanced):
+        obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, size=env.action_space.shape))
+        frames.append(obs["observation"])
+        angles.append(info["state_achieved_goal"][3])
+        if term or trunc:
+            env.reset()
+    train = generate_goal_set(env, n_uniform, seed=seed + 1000)
+    test = generate_goal_set(env, n_test, seed=seed + 2000)
+    env.close()
+    return {
+        "imbalanced": np.stack(frames), "imbalanced_angle": np.asarray(angles),
+        "uniform": train.images, "uniform_angle": train.states[:, 3],
+        "test": test.images, "test_angle": test.states[:, 3],
+    }
+
+
+def per_sample_loss(vae, x: th.Tensor) -> th.Tensor:
+    """The beta-VAE loss of each sample (what ``vae.loss`` averages), for importance weighting."""
+    from sb3_skewfit.vae import gaussian_kl
+
+    x_norm = vae.normalize(x)
+    mu, logvar = vae._encode(x_norm)
+    z = mu + th.randn_like(mu) * (0.5 * logvar).exp()
+    return vae._recon_loss(x_norm, vae.decode(z)) + vae.beta * gaussian_kl(mu, logvar)
+
+
+def skew_probabilities(vae, data: th.Tensor, alpha: float) -> np.ndarray:
+    from sb3_skewfit.skew import skew_weights
+
+    vae.eval()
+    log_q = vae.log_prob(data, n_samples=10).numpy().astype(np.float64)
+    vae.train()
+    return skew_weights(log_q, alpha)
+
+
+def train(vae, data: th.Tensor, batches: int, method: str, alpha: float, refresh_every: int, rng: np.random.Generator,
+          record_last: int = 0, batch_size: int = 64, optimizer=None, warmup: bool = True) -> dict[str, float]:
+    """Train ``vae`` on ``data`` by ``mle``, ``sir`` or ``is``; the gradient variance of the last ``record_last`` batches."""
+    optimizer = optimizer or th.optim.Adam(vae.parameters(), lr=1e-3)
+    n = len(data)
+    p = None
+    grads = []
+    max_weight = 1.0
+    for b in range(batches):
+        if method != "mle" and b % refresh_every == 0 and (b > 0 or not warmup):
+            p = skew_probabilities(vae, data, alpha)
+            max_weight = max(max_weight, float(p.max() * n))
+        if method == "sir" and p is not None:
+            idx = rng.choice(n, size=batch_size, p=p)
+            loss = vae.loss(data[idx])["loss"]
+        elif method == "is" and p is not None:
+            idx = rng.integers(0, n, size=batch_size)
+            weights = th.as_tensor(p[idx] * n, dtype=th.float32)  # p_skewed / uniform
+            loss = (weights * per_sample_loss(vae, data[idx])).mean()
+        else:
+            idx = rng.integers(0, n, size=batch_size)
+            loss = vae.loss(data[idx])["loss"]
+        optimizer.zero_grad()
+        loss.backward()
+        if b >= batches - record_last:
+            grads.append(th.cat([q.grad.reshape(-1) for q in vae.parameters() if q.grad is not None]).numpy().copy())
+        optimizer.step()
+    out = {"max_weight_ratio": max_weight}
+    if grads:
+        g = np.stack(grads).astype(np.float64)
+        out["grad_variance"] = float(g.var(axis=0).mean()) if np.isfinite(g).all() else float("inf")
+        out["finite"] = bool(np.isfinite(g).all())
+    return out
+
+
+def nll(vae, images: np.ndarray, n_samples: int) -> np.ndarray:
+    vae.eval()
+    return -vae.log_prob(th.as_tensor(images), n_samples=n_samples).numpy().astype(np.float64)
+
+
+# ------------------------------------------------------------------------------------- Table 1
+TABLE1 = {
+    "mle_uniform": ("MLE on uniform (oracle)", "uniform", "mle"),
+    "skewfit_imbalanced": ("Skew-Fit on imbalanced", "imbalanced", "sir"),
+    "mle_imbalanced": ("MLE on imbalanced", "imbalanced", "mle"),
+}
+PAPER_TABLE1 = {"mle_uniform": 20175.4, "skewfit_imbalanced": 20175.9, "mle_imbalanced": 20178.03}
+
+
+def table1_run(key: str, seed: int, data: dict[str, np.ndarray], args_dict: dict) -> dict:
+    from sb3_skewfit.vae import ConvVAE
+
+    th.set_num_threads(1)
+    th.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    _, dataset, method = TABLE1[key]
+    vae = ConvVAE(latent_dim=16, beta=1.0)
+    start = time.perf_counter()
+    stats = train(vae, th.as_tensor(data[dataset]), args_dict["batches"], method, args_dict["alpha"],
+                  args_dict["refresh_every"], rng)
+    test_nll = nll(vae, data["test"], args_dict["eval_samples"])
+    is_open = data["test_angle"] > OPEN_ANGLE
+    return {"key": key, "seed": seed, "nll": float(test_nll.mean()), "nll_open": float(test_nll[is_open].mean()),
+            "nll_closed": float(test_nll[~is_open].mean()), "seconds": time.perf_counter() - start, **stats}
+
+
+def table1(args) -> list[str]:
+    data = datasets(args.imbalanced, args.uniform, args.test, seed=0)
+    runs = [(k, s) for s in args.seeds for k in TABLE1]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(table1_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs)))
+    open_frac = float((data["imbalanced_angle"] > OPEN_ANGLE).mean())
+    lines = [
+        "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
+        "",
+        f"Command: `{command_line(sys.argv[1:])}`",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (CPU, "
+        f"1 thread per run, {args.jobs} runs at a time).",
+        "",
+        f"Data: {args.imbalanced} random-policy frames (door open > {OPEN_ANGLE} rad in {100 * open_frac:.0f}%), "
+        f"{args.uniform} uniform training images, {args.test} uniform test images "
+        f"({100 * float((data['test_angle'] > OPEN_ANGLE).mean()):.0f}% open). ConvVAE latent 16, beta 1, {args.batches} "
+        f"batches of 64. Skew-Fit: alpha = {args.alpha}, log q by IWAE N = 10 every {args.refresh_every} batches, SIR "
+        f"batches. NLL: IWAE N = {args.eval_samples} on the test images, nats per image (Gaussian decoder, normalised "
+        "pixels). Mean +- std over seeds.",
+        "",
+        "| VAE | NLL (test, uniform) | NLL, open-door images | NLL, closed-door images | per seed | paper (Table 1) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, (label, _, _) in TABLE1.items():
+        rs = [r for r in results if r["key"] == key]
+        cell = lambda k: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
+        lines.append(f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
+                     + ", ".join(f"{r['nll']:.1f}" for r in rs) + f" | {PAPER_TABLE1[key]} |")
+    lines.append("")
+    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_table1.json")
+    with open(json_path, "w") as f:
+        json.dump({"args": vars(args), "results": results}, f, indent=1)
+    return lines
+
+
+# ------------------------------------------------------------------------------------- Fig. 11
+FIG11_LABELS = {"mle": "MLE", "sir": "Skew-Fit, SIR", "is": "Skew-Fit, IS"}
+
+
+def fig11_run(method: str, alpha: float, data: dict[str, np.ndarray], args_dict: dict, state: dict) -> dict:
+    from sb3_skewfit.vae import ConvVAE
+
+    th.set_num_threads(1)
+    seed = args_dict["seed"]
+    th.manual_seed(seed)
+    rng = np.random.default_rng(seed)
+    vae = ConvVAE(latent_dim=16, beta=1.0)
+    vae.load_state_dict(state)  # the shared MLE-pretrained model
+    start = time.perf_counter()
+    stats = train(vae, th.as_tensor(data["imbalanced"]), args_dict["batches"], method, alpha, args_dict["refresh_every"],
+                  rng, record_last=args_dict["epoch"], warmup=False)
+    return {"method": method, "alpha": alpha, "seconds": time.perf_counter() - start, **stats}
+
+
+def fig11(args) -> list[str]:
+    from sb3_skewfit.vae import ConvVAE
+
+    th.set_num_threads(1)
+    data = datasets(args.imbalanced, 1, 1, seed=0)
+    th.manual_seed(args.seed)
+    vae = ConvVAE(latent_dim=16, beta=1.0)
+    train(vae, th.as_tensor(data["imbalanced"]), args.pretrain, "mle", 0.0, args.refresh_every, np.random.default_rng(args.seed))
+    state = {k: v.clone() for k, v in vae.state_dict().items()}
+    runs = [("mle", 0.0)] + [(m, a) for a in args.alphas for m in ("sir", "is")]
+    with ProcessPoolExecutor(args.jobs) as pool:
+        results = list(pool.map(fig11_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs),
+                                [state] * len(runs)))
+    mle = results[0]["grad_variance"]
+    lines = [
+        "# Fig. 11: gradient variance of VAE training on imbalanced Visual Door data (SIR vs IS vs MLE)",
+        "",
+        f"Command: `{command_line(sys.argv[1:])}`",
+        "",
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (CPU, "
+        f"1 thread per run).",
+        "",
+        f"{args.imbalanced} random-policy frames; one ConvVAE (latent 16, beta 1) pretrained by MLE for {args.pretrain} "
+        f"batches of 64, then each method continues from it for {args.batches} batches (log q by IWAE N = 10 every "
+        f"{args.refresh_every}). Gradient variance: the variance over the last {args.epoch} batches (the last epoch) "
+        "of each parameter's gradient, averaged over the parameters. Max weight ratio: the largest p_skewed / uniform "
+        "seen (the largest IS weight).",
+        "",
+        "| method | alpha | gradient variance | / MLE | max weight ratio |",
+        "|---|---|---|---|---|",
+    ]
+    for r in results:
+        ratio = r["grad_variance"] / mle if np.isfinite(r["grad_variance"]) else float("inf")
+        lines.append(f"| {FIG11_LABELS[r['method']]} | "
+                     f"{r['alpha'] if r['method'] != 'mle' else '-'} | {r['grad_variance']:.3g} | {ratio:.3g} | "
+                     f"{r['max_weight_ratio']:.3g} |")
+    lines.append("")
+    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_fig11.json")
+    with open(json_path, "w") as f:
+        json.dump({"args": vars(args), "results": results}, f, indent=1)
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="experiment", required=True)
+    t1 = sub.add_parser("table1", help="Table 1: NLL on uniform door images")
+    t1.add_argument("--batches", type=int, default=1500)
+    t1.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
+    t1.add_argument("--alpha", type=float, default=-0.5, help="Skew-Fit's alpha (not given for Table 1; Table 3's door value)")
+    t1.add_argument("--refresh-every", type=int, default=250)
+    t1.add_argument("--imbalanced", type=int, default=3000)
+    t1.add_argument("--uniform", type=int, default=3000)
+    t1.add_argument("--test", type=int, default=1000)
+    t1.add_argument("--eval-samples", type=int, default=100)
+    t1.add_argument("--jobs", type=int, default=2)
+    f11 = sub.add_parser("fig11", help="Fig. 11: gradient variance of SIR, IS and MLE")
+    f11.add_argument("--alphas", type=float, nargs="+", default=[-0.25, -0.5, -1.0, -1.5, -2.0])
+    f11.add_argument("--pretrain", type=int, default=1000)
+    f11.add_argument("--batches", type=int, default=200)
+    f11.add_argument("--epoch", type=int, default=47, help="batches of the last epoch (3000 frames / 64)")
+    f11.add_argument("--refresh-every", type=int, default=100)
+    f11.add_argument("--imbalanced", type=int, default=3000)
+    f11.add_argument("--seed", type=int, default=0)
+    f11.add_argument("--jobs", type=int, default=2)
+    for p in (t1, f11):
+        add_output_args(p)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    lines = table1(args) if args.experiment == "table1" else fig11(args)
+    emit(lines, args)
+
+
+if __name__ == "__main__":
+    main()
