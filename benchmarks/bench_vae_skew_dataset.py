@@ -106,6 +106,10 @@ def train(vae, data: th.Tensor, batches: int, method: str, alpha: float, refresh
         if method == "sir" and p is not None:
             idx = rng.choice(n, size=batch_size, p=p)
             loss = vae.loss(data[idx])["loss"]
+        elif method == "mix" and p is not None:  # Alg. 2 l. 29-30, the package's default: half uniform
+            half = batch_size // 2
+            idx = np.concatenate([rng.integers(0, n, size=half), rng.choice(n, size=batch_size - half, p=p)])
+            loss = vae.loss(data[idx])["loss"]
         elif method == "is" and p is not None:
             idx = rng.integers(0, n, size=batch_size)
             weights = th.as_tensor(p[idx] * n, dtype=th.float32)  # p_skewed / uniform
@@ -135,9 +139,12 @@ def nll(vae, images: np.ndarray, n_samples: int) -> np.ndarray:
 TABLE1 = {
     "mle_uniform": ("MLE on uniform (oracle)", "uniform", "mle"),
     "skewfit_imbalanced": ("Skew-Fit on imbalanced", "imbalanced", "sir"),
+    "skewfit_mix_imbalanced": ("Skew-Fit on imbalanced, batches half uniform (Alg. 2 l. 29-30, the package's default)",
+                               "imbalanced", "mix"),
     "mle_imbalanced": ("MLE on imbalanced", "imbalanced", "mle"),
 }
-PAPER_TABLE1 = {"mle_uniform": 20175.4, "skewfit_imbalanced": 20175.9, "mle_imbalanced": 20178.03}
+PAPER_TABLE1 = {"mle_uniform": 20175.4, "skewfit_imbalanced": 20175.9, "skewfit_mix_imbalanced": "-",
+                "mle_imbalanced": 20178.03}
 
 
 def table1_run(key: str, seed: int, data: dict[str, np.ndarray], args_dict: dict) -> dict:
@@ -153,15 +160,43 @@ def table1_run(key: str, seed: int, data: dict[str, np.ndarray], args_dict: dict
                   args_dict["refresh_every"], rng)
     test_nll = nll(vae, data["test"], args_dict["eval_samples"])
     is_open = data["test_angle"] > OPEN_ANGLE
+    samples = goal_samples(vae, 256, seed)
+    angles = nearest_angles(samples, data["uniform"], data["uniform_angle"])
     return {"key": key, "seed": seed, "nll": float(test_nll.mean()), "nll_open": float(test_nll[is_open].mean()),
-            "nll_closed": float(test_nll[~is_open].mean()), "seconds": time.perf_counter() - start, **stats}
+            "nll_closed": float(test_nll[~is_open].mean()), "seconds": time.perf_counter() - start,
+            "sample_angle_std": float(angles.std()), "sample_open_fraction": float((angles > OPEN_ANGLE).mean()),
+            "samples": samples[:10].tolist(), **stats}
+
+
+def goal_samples(vae, n: int, seed: int) -> np.ndarray:
+    """Goals the VAE proposes (App. B.3): decoded z ~ N(0, I), as uint8 frames."""
+    vae.eval()
+    generator = th.Generator().manual_seed(seed)
+    frames = vae.sample(n, noise=False, generator=generator).numpy()
+    return np.clip(np.rint(frames), 0, 255).astype(np.uint8)
+
+
+def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """The door angle of each sample's nearest uniform image (pixel L2): the state a proposed goal shows."""
+    a = samples.reshape(len(samples), -1).astype(np.float32)
+    b = images.reshape(len(images), -1).astype(np.float32)
+    d = (a * a).sum(1)[:, None] - 2.0 * a @ b.T + (b * b).sum(1)[None, :]
+    return angles[d.argmin(axis=1)]
 
 
 def table1(args) -> list[str]:
     data = datasets(args.imbalanced, args.uniform, args.test, seed=0)
-    runs = [(k, s) for s in args.seeds for k in TABLE1]
+    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_table1.json")
+    kept = []  # runs of other methods from an earlier invocation with the same settings
+    if os.path.isfile(json_path):
+        with open(json_path) as f:
+            earlier = json.load(f)
+        same = all(earlier["args"].get(k) == getattr(args, k) for k in ("batches", "alpha", "refresh_every", "imbalanced",
+                                                                        "uniform", "test", "eval_samples"))
+        kept = [r for r in earlier["results"] if same and r["key"] not in args.methods and r["seed"] in args.seeds]
+    runs = [(k, s) for s in args.seeds for k in args.methods]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(table1_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs)))
+        results = kept + list(pool.map(table1_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs)))
     open_frac = float((data["imbalanced_angle"] > OPEN_ANGLE).mean())
     lines = [
         "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
@@ -183,14 +218,51 @@ def table1(args) -> list[str]:
     ]
     for key, (label, _, _) in TABLE1.items():
         rs = [r for r in results if r["key"] == key]
+        if not rs:
+            continue
         cell = lambda k: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
         lines.append(f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
                      + ", ".join(f"{r['nll']:.1f}" for r in rs) + f" | {PAPER_TABLE1[key]} |")
-    lines.append("")
-    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_table1.json")
+    lines += [
+        "",
+        "Goals each VAE proposes (App. B.3, Fig. 12 on this dataset): 256 decoded prior samples z ~ N(0, I) per VAE, "
+        "each read as the door angle of its nearest uniform training image (pixel L2). The uniform images' angles "
+        f"have std {float(data['uniform_angle'].std()):.3f} rad.",
+        "",
+        "| VAE | door angle std of its goals, rad | goals showing an open door |",
+        "|---|---|---|",
+    ]
+    for key, (label, _, _) in TABLE1.items():
+        rs = [r for r in results if r["key"] == key]
+        if not rs:
+            continue
+        lines.append(f"| {label} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
+                     f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |")
+    grid_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_goal_samples.png")
+    # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
+    samples_path = json_path.replace(".json", "_samples.npz")
+    samples = dict(np.load(samples_path)) if kept and os.path.isfile(samples_path) else {}
+    for r in results:
+        if "samples" in r:
+            samples[f"{r['key']}_seed{r['seed']}"] = np.asarray(r.pop("samples"), dtype=np.uint8)
+    np.savez_compressed(samples_path, **samples)
+    shown = [k for k in TABLE1 if f"{k}_seed{args.seeds[0]}" in samples]
+    save_goal_grid([samples[f"{k}_seed{args.seeds[0]}"] for k in shown], grid_path)
+    lines += ["", f"![Goal samples of seed {args.seeds[0]}, one row per VAE: {'; '.join(TABLE1[k][0] for k in shown)}]"
+              "(../docs/vae_skew_goal_samples.png)", ""]
     with open(json_path, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
     return lines
+
+
+def save_goal_grid(rows: list[np.ndarray], path: str) -> None:
+    import cv2
+
+    from sb3_skewfit.callbacks import image_grid
+
+    grid = image_grid(rows)
+    grid = cv2.resize(grid, (grid.shape[1] * 2, grid.shape[0] * 2), interpolation=cv2.INTER_NEAREST)
+    cv2.imwrite(path, cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
 
 
 # ------------------------------------------------------------------------------------- Fig. 11
@@ -248,11 +320,35 @@ def fig11(args) -> list[str]:
         lines.append(f"| {FIG11_LABELS[r['method']]} | "
                      f"{r['alpha'] if r['method'] != 'mle' else '-'} | {r['grad_variance']:.3g} | {ratio:.3g} | "
                      f"{r['max_weight_ratio']:.3g} |")
-    lines.append("")
+    figure = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_fig11.png")
+    plot_fig11(results, figure)
+    lines += ["", "![Gradient variance against alpha](../docs/vae_skew_fig11.png)", ""]
     json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_fig11.json")
     with open(json_path, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
     return lines
+
+
+def plot_fig11(results: list[dict], path: str) -> None:
+    """Gradient variance against alpha, log scale: SIR and IS lines, MLE as a horizontal line."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for method in ("sir", "is"):
+        rs = sorted((r for r in results if r["method"] == method), key=lambda r: -r["alpha"])
+        ax.plot([r["alpha"] for r in rs], [r["grad_variance"] for r in rs], "o-", label=FIG11_LABELS[method])
+    ax.axhline(next(r["grad_variance"] for r in results if r["method"] == "mle"), color="k", ls="--", label="MLE")
+    ax.set_yscale("log")
+    ax.invert_xaxis()
+    ax.set_xlabel("alpha")
+    ax.set_ylabel("gradient variance (last epoch)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -267,6 +363,8 @@ def main(argv: list[str] | None = None) -> None:
     t1.add_argument("--uniform", type=int, default=3000)
     t1.add_argument("--test", type=int, default=1000)
     t1.add_argument("--eval-samples", type=int, default=100)
+    t1.add_argument("--methods", nargs="+", choices=list(TABLE1), default=list(TABLE1),
+                    help="VAEs to train; the others' results are kept from an earlier run with the same settings")
     t1.add_argument("--jobs", type=int, default=2)
     f11 = sub.add_parser("fig11", help="Fig. 11: gradient variance of SIR, IS and MLE")
     f11.add_argument("--alphas", type=float, nargs="+", default=[-0.25, -0.5, -1.0, -1.5, -2.0])
