@@ -29,7 +29,7 @@ from sb3_skewfit.oracle import OracleConfig, run_oracle
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _report import add_output_args, command_line, emit  # noqa: E402
 
-REACH = 0.9  # issue target: goal entropy reached by alpha = -1
+REACH = 0.9  # target: goal entropy reached by alpha = -1
 HOLD = 0.85  # and held over the last 5 iterations
 LAST = 5
 
@@ -121,22 +121,25 @@ def plot(records: list[dict], layouts: list[str], alphas: list[float], path: str
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(layouts), figsize=(4.5 * len(layouts), 3.4), squeeze=False)
-    for ax, layout in zip(axes[0], layouts):
-        for alpha, color in zip(alphas, ("tab:red", "tab:blue", "tab:green", "tab:gray")):
-            curves = [r["curves"]["entropy_goals"] for r in records if r["layout"] == layout and r["alpha"] == alpha]
-            if not curves:
-                continue
-            n = min(len(c) for c in curves)
-            data = np.array([c[:n] for c in curves])
-            x = np.arange(n)
-            ax.plot(x, data.mean(0), color=color, label=f"alpha = {alpha:g} ({len(curves)} seeds)")
-            ax.fill_between(x, data.min(0), data.max(0), color=color, alpha=0.2)
-        ax.axhline(REACH, color="k", lw=0.8, ls="--")
-        ax.set_title(layout)
-        ax.set_xlabel("iteration")
-        ax.set_ylim(0, 1)
-    axes[0][0].set_ylabel("normalised goal entropy (min-max over seeds)")
+    rows = (("entropy_goals", "generated goals"), ("entropy_states", "visited states"))
+    fig, axes = plt.subplots(len(rows), len(layouts), figsize=(4.5 * len(layouts), 3.2 * len(rows)), squeeze=False)
+    for (key, what), row in zip(rows, axes):
+        for ax, layout in zip(row, layouts):
+            for alpha, color in zip(alphas, ("tab:red", "tab:blue", "tab:green", "tab:gray")):
+                curves = [r["curves"][key] for r in records if r["layout"] == layout and r["alpha"] == alpha]
+                if not curves:
+                    continue
+                n = min(len(c) for c in curves)
+                data = np.array([c[:n] for c in curves])
+                x = np.arange(n)
+                ax.plot(x, data.mean(0), color=color, label=f"alpha = {alpha:g} ({len(curves)} seeds)")
+                ax.fill_between(x, data.min(0), data.max(0), color=color, alpha=0.2)
+            if key == "entropy_goals":
+                ax.axhline(REACH, color="k", lw=0.8, ls="--")
+            ax.set_title(f"{layout}: {what}")
+            ax.set_xlabel("iteration")
+            ax.set_ylim(0, 1)
+        row[0].set_ylabel("normalised entropy\n(mean, min-max over seeds)")
     axes[0][0].legend(loc="lower right", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
