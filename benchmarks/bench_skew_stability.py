@@ -31,7 +31,9 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5}
+# uniform_fraction of the VAE's batches after the MLE phase; "mle_vae" keeps MLE training throughout
+# (the reference level: p_skewed of a VAE that never saw skewed batches).
+MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5, "mle_vae": 1.0}
 KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
 
 
@@ -148,7 +150,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1])
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--task", choices=["four_rooms", "visual_door", "point_maze"], default="four_rooms")
-    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=list(MODES))
+    parser.add_argument("--modes", nargs="+", choices=list(MODES), default=["p_skewed_only", "alg2_uniform_and_p_skewed"])
     parser.add_argument("--n-importance-samples", type=int, default=4, help="visual_door: N of log q (#cpu: 4; Table 2: 10)")
     parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>[_n<N>].json")
     args = parser.parse_args()
