@@ -216,10 +216,10 @@ def table1(args) -> list[str]:
         "| VAE | NLL (test, uniform) | NLL, open-door images | NLL, closed-door images | per seed | paper (Table 1) |",
         "|---|---|---|---|---|---|",
     ]
-    for key, (label, _, _) in TABLE1.items():
-        rs = [r for r in results if r["key"] == key]
-        if not rs:
-            continue
+    by_vae = {key: [r for r in results if r["key"] == key] for key in TABLE1}
+    by_vae = {key: rs for key, rs in by_vae.items() if rs}  # the VAEs this file has results for
+    for key, rs in by_vae.items():
+        label = TABLE1[key][0]
         cell = lambda k: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
         lines.append(f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
                      + ", ".join(f"{r['nll']:.1f}" for r in rs) + f" | {PAPER_TABLE1[key]} |")
@@ -232,11 +232,8 @@ def table1(args) -> list[str]:
         "| VAE | door angle std of its goals, rad | goals showing an open door |",
         "|---|---|---|",
     ]
-    for key, (label, _, _) in TABLE1.items():
-        rs = [r for r in results if r["key"] == key]
-        if not rs:
-            continue
-        lines.append(f"| {label} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
+    for key, rs in by_vae.items():
+        lines.append(f"| {TABLE1[key][0]} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
                      f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |")
     grid_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_goal_samples.png")
     # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
