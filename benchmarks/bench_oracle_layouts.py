@@ -25,6 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from sb3_skewfit.oracle import OracleConfig, run_oracle
+from sb3_skewfit.sweep import RunLock
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _report import add_output_args, command_line, emit  # noqa: E402
@@ -38,39 +39,22 @@ def run_path(out: str, layout: str, seed: int, alpha: float) -> str:
     return os.path.join(out, "runs", f"{layout}_seed{seed}_alpha{alpha:g}.json")
 
 
-def _claim(path: str) -> bool:
-    """Take the run at ``path`` for this process: False if another live process is running it
-    (two invocations of the same grid share its runs instead of repeating them)."""
-    lock = path + ".lock"
-    os.makedirs(os.path.dirname(lock), exist_ok=True)
-    try:
-        fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
-    except FileExistsError:
-        try:
-            with open(lock) as f:
-                os.kill(int(f.read().strip() or 0), 0)
-            return False  # its owner is alive
-        except (ProcessLookupError, ValueError):
-            os.remove(lock)  # left by a process that died: take it over
-            return _claim(path)
-    with os.fdopen(fd, "w") as f:
-        f.write(str(os.getpid()))
-    return True
-
-
 def run_one(out: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict | None:
     """One oracle run, or its stored result; None if another process is running it now."""
     path = run_path(out, layout, seed, alpha)
     if os.path.isfile(path):
         with open(path) as f:
             return json.load(f)
-    if not _claim(path):
+    # Two invocations of the same grid share its runs instead of repeating them.
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    lock = RunLock(os.path.dirname(path), os.path.basename(path) + ".lock")
+    if not lock.acquire():
         print(f"{layout} seed {seed} alpha {alpha:g}: running in another process, skipped", flush=True)
         return None
     try:
         return _run(path, layout, seed, alpha, iterations, overrides)
     finally:
-        os.remove(path + ".lock")
+        lock.release()
 
 
 def _run(path: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict:

@@ -37,6 +37,19 @@ MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5, "mle_vae": 1.0}
 KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
 
 
+def state_schedule(uniform_fraction: float) -> list[dict]:
+    """The Four Rooms VAE schedule (C.2: 1000 batches every 1000 steps, MLE first) with the skewed phase's batch mix."""
+    return [
+        {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
+        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": uniform_fraction},
+    ]
+
+
+def skewed_history(callback) -> list[dict]:
+    """What the callback logged at each skewed VAE update: the step and the KEYS."""
+    return [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+
+
 def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance_samples: int = 4) -> dict:
     if task == "visual_door":
         return run_visual_door(mode, seed, steps, n_importance_samples)
@@ -62,14 +75,11 @@ def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance
         replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
     )
     fraction = MODES[mode]
-    schedule = [
-        {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
-        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": fraction},
-    ]
+    schedule = state_schedule(fraction)
     callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1))
     start = time.time()
     model.learn(steps, callback=callback)
-    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    history = skewed_history(callback)
     return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
 
 
@@ -94,15 +104,12 @@ def run_point_maze(mode: str, seed: int, steps: int) -> dict:
         learning_starts=1000, seed=seed, policy_kwargs=dict(net_arch=[256, 256]),
         replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
     )
-    schedule = [
-        {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
-        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": MODES[mode]},
-    ]
+    schedule = state_schedule(MODES[mode])
     callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(
         latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1, input_low=[-2.0, -2.0], input_high=[2.0, 2.0]))
     start = time.time()
     model.learn(steps, callback=callback)
-    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    history = skewed_history(callback)
     return {"mode": mode, "seed": seed, "history": history, "time_s": time.time() - start}
 
 
@@ -138,7 +145,7 @@ def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int 
                                    device="cpu", log_images=0)
     start = time.time()
     model.learn(steps, callback=callback)
-    history = [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
+    history = skewed_history(callback)
     env.close()
     return {"mode": mode, "seed": seed, "n_importance_samples": n_importance_samples, "history": history,
             "time_s": time.time() - start}

@@ -50,23 +50,16 @@ def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> d
     import gymnasium as gym
 
     import sb3_skewfit.envs  # noqa: F401
+    from bench_vae_latents import door_frames
     from sb3_skewfit.envs.goal_sets import generate_goal_set
 
+    frames, states = door_frames(n_imbalanced, seed)
     env = gym.make("SkewFit/VisualDoor-v0")
-    env.reset(seed=seed)
-    rng = np.random.default_rng(seed)
-    frames, angles = [], []
-    for _ in range(n_imbalanced):
-        obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, size=env.action_space.shape))
-        frames.append(obs["observation"])
-        angles.append(info["state_achieved_goal"][3])
-        if term or trunc:
-            env.reset()
     train = generate_goal_set(env, n_uniform, seed=seed + 1000)
     test = generate_goal_set(env, n_test, seed=seed + 2000)
     env.close()
     return {
-        "imbalanced": np.stack(frames), "imbalanced_angle": np.asarray(angles),
+        "imbalanced": frames, "imbalanced_angle": states[:, 3],
         "uniform": train.images, "uniform_angle": train.states[:, 3],
         "test": test.images, "test_angle": test.states[:, 3],
     }
@@ -74,12 +67,8 @@ def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> d
 
 def per_sample_loss(vae, x: th.Tensor) -> th.Tensor:
     """The beta-VAE loss of each sample (what ``vae.loss`` averages), for importance weighting."""
-    from sb3_skewfit.vae import gaussian_kl
-
-    x_norm = vae.normalize(x)
-    mu, logvar = vae._encode(x_norm)
-    z = mu + th.randn_like(mu) * (0.5 * logvar).exp()
-    return vae._recon_loss(x_norm, vae.decode(z)) + vae.beta * gaussian_kl(mu, logvar)
+    terms = vae.sample_losses(x)
+    return terms["recon"] + vae.beta * terms["kl"]
 
 
 def skew_probabilities(vae, data: th.Tensor, alpha: float) -> np.ndarray:

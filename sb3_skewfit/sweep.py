@@ -57,6 +57,8 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from sb3_skewfit.checkpoints import atomic_write, resolve_resume
+
 LOCK_NAME = ".lock"
 RESULT_NAME = "result.json"
 ATTEMPTS_NAME = "attempts.jsonl"
@@ -215,10 +217,10 @@ def _lock_is_stale(path: str) -> bool:
 
 
 class RunLock:
-    """An exclusive, refreshed lock on a run folder (a file created with O_EXCL)."""
+    """An exclusive, refreshed lock on a run folder (a file created with O_EXCL): ``<run_dir>/<name>``."""
 
-    def __init__(self, run_dir: str):
-        self.path = os.path.join(run_dir, LOCK_NAME)
+    def __init__(self, run_dir: str, name: str = LOCK_NAME):
+        self.path = os.path.join(run_dir, name)
         self.pids = [os.getpid()]
 
     def acquire(self) -> bool:
@@ -245,10 +247,7 @@ class RunLock:
         self.refresh()
 
     def refresh(self) -> None:
-        tmp = f"{self.path}.{os.getpid()}.tmp"
-        with open(tmp, "w") as f:
-            json.dump(self._holder(), f)
-        os.replace(tmp, self.path)
+        atomic_write(self.path, lambda tmp: _dump_json(tmp, self._holder()))
 
     def release(self) -> None:
         with contextlib.suppress(FileNotFoundError):
@@ -265,8 +264,6 @@ def experiment_folders(run_dir: str, algo: str) -> list[str]:
 
 def newest_checkpoint(run_dir: str, algo: str) -> tuple[str, int] | None:
     """The model of the newest complete, readable checkpoint set of a run and its step count."""
-    from sb3_skewfit.checkpoints import resolve_resume
-
     best: tuple[str, int] | None = None
     for folder in experiment_folders(run_dir, algo):
         try:
@@ -299,13 +296,15 @@ def _append_json_line(path: str, record: dict[str, Any]) -> None:
         os.fsync(f.fileno())
 
 
-def _write_json_atomic(path: str, data: Any) -> None:
-    tmp = f"{path}.{os.getpid()}.tmp"
-    with open(tmp, "w") as f:
+def _dump_json(path: str, data: Any) -> None:
+    with open(path, "w") as f:
         json.dump(data, f, indent=1)
         f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+        os.fsync(f.fileno())  # on disk before the rename: a run is done only once its result survives a reboot
+
+
+def _write_json_atomic(path: str, data: Any) -> None:
+    atomic_write(path, lambda tmp: _dump_json(tmp, data))
 
 
 def read_result(run_dir: str) -> dict[str, Any] | None:

@@ -287,12 +287,22 @@ class VAE(nn.Module, abc.ABC):
         :return: ``{"loss": recon + beta * kl, "recon": ..., "kl": ...}`` (scalar tensors;
             ``loss`` carries gradients)
         """
+        terms = self.sample_losses(x)
+        recon, kl = terms["recon"].mean(), terms["kl"].mean()
+        return {"loss": recon + self.beta * kl, "recon": recon, "kl": kl}
+
+    def sample_losses(self, x: ArrayLike) -> dict[str, torch.Tensor]:
+        """
+        The two terms of :meth:`loss` for each sample, before the batch mean (e.g. to weight
+        samples by importance weights).
+
+        :param x: a batch in the data space
+        :return: ``{"recon": ..., "kl": ...}``, each of shape (B,), carrying gradients
+        """
         x_norm = self.normalize(x)
         mu, logvar = self._encode(x_norm)
         z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
-        recon = self._recon_loss(x_norm, self.decode(z)).mean()
-        kl = gaussian_kl(mu, logvar).mean()
-        return {"loss": recon + self.beta * kl, "recon": recon, "kl": kl}
+        return {"recon": self._recon_loss(x_norm, self.decode(z)), "kl": gaussian_kl(mu, logvar)}
 
     def sample_prior(self, n: int, generator: torch.Generator | None = None) -> torch.Tensor:
         """
