@@ -1,0 +1,144 @@
+"""The import graph of the ``sb3_skewfit`` package: its cycles and its longest modules.
+
+Every ``import`` and ``from ... import`` between the package's own modules counts, including those
+inside functions (a function-level import hides a cycle from the interpreter, not from the reader).
+Imports under ``if TYPE_CHECKING:`` are left out: they never run.
+
+Usage: python tools/import_graph.py [--max-lines 500]    (exit status 1 on a cycle or a long module)
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+from pathlib import Path
+
+PACKAGE = "sb3_skewfit"
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def module_files(root: Path = ROOT) -> dict[str, Path]:
+    """Module name -> file, for every ``.py`` file of the package."""
+    files = {}
+    for path in sorted((root / PACKAGE).rglob("*.py")):
+        parts = list(path.relative_to(root).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        files[".".join(parts)] = path
+    return files
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+def _imports(tree: ast.AST, module: str, is_package: bool) -> set[str]:
+    """Names of the modules that ``tree`` imports (absolute), outside ``if TYPE_CHECKING:`` blocks."""
+    found: set[str] = set()
+    package = module if is_package else module.rpartition(".")[0]
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and _is_type_checking(node.test):
+            for child in node.orelse:
+                visit(child)
+            return
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                prefix = ".".join(base + ([node.module] if node.module else []))
+            else:
+                prefix = node.module or ""
+            found.add(prefix)
+            found.update(f"{prefix}.{alias.name}" for alias in node.names)
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(tree)
+    return found
+
+
+def import_graph(root: Path = ROOT) -> dict[str, set[str]]:
+    """Module -> the package modules it imports (a submodule import also imports its packages)."""
+    files = module_files(root)
+    graph: dict[str, set[str]] = {}
+    for module, path in files.items():
+        names = _imports(ast.parse(path.read_text(), str(path)), module, path.name == "__init__.py")
+        targets = set()
+        for name in names:
+            if name in files:
+                targets.add(name)
+            # ``import a.b.c`` runs a/__init__ and a/b/__init__ too; those are not edges of interest
+            # for a module inside the same package (its own parents always run first).
+        targets.discard(module)
+        graph[module] = {t for t in targets if not module.startswith(t + ".")}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+    counter = 0
+
+    def connect(node: str) -> None:
+        nonlocal counter
+        index[node] = low[node] = counter
+        counter += 1
+        stack.append(node)
+        on_stack.add(node)
+        for succ in sorted(graph.get(node, ())):
+            if succ not in index:
+                connect(succ)
+                low[node] = min(low[node], low[succ])
+            elif succ in on_stack:
+                low[node] = min(low[node], index[succ])
+        if low[node] == index[node]:
+            component = []
+            while True:
+                member = stack.pop()
+                on_stack.discard(member)
+                component.append(member)
+                if member == node:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    sys.setrecursionlimit(max(1000, 10 * len(graph)))
+    for node in sorted(graph):
+        if node not in index:
+            connect(node)
+    return sorted(found)
+
+
+def long_modules(max_lines: int, root: Path = ROOT) -> dict[str, int]:
+    """Modules with more than ``max_lines`` lines."""
+    lengths = {m: len(p.read_text().splitlines()) for m, p in module_files(root).items()}
+    return {m: n for m, n in sorted(lengths.items()) if n > max_lines}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--max-lines", type=int, default=500)
+    args = parser.parse_args(argv)
+    graph = import_graph()
+    found = cycles(graph)
+    long = long_modules(args.max_lines)
+    print(f"{len(graph)} modules, {sum(map(len, graph.values()))} imports, {len(found)} cycle(s)")
+    for component in found:
+        print("cycle: " + " <-> ".join(component))
+    for module, n in long.items():
+        print(f"over {args.max_lines} lines: {module} ({n})")
+    return 1 if found or long else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
