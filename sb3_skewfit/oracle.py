@@ -474,9 +474,3 @@ def main(argv: list[str] | None = None) -> dict:
         plot_results(results, png)
         print(f"wrote {png}")
     return results
-
-
-if __name__ == "__main__":
-    from sb3_skewfit.cli import main as cli_main
-
-    cli_main(["oracle", *sys.argv[1:]])

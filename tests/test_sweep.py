@@ -11,7 +11,8 @@ import time
 import pytest
 import yaml
 
-from sb3_skewfit.sweep import LOCK_STALE_S, RunLock, Sweep, SweepError, _lock_is_stale, newest_checkpoint, report
+from sb3_skewfit.sweep import LOCK_STALE_S, RunLock, Sweep, SweepError, newest_checkpoint, report
+from sb3_skewfit.sweep.runs import _lock_is_stale
 from cli_helpers import CLI, run_cli
 
 # A tiny network and VAE schedule: a 600-step run takes seconds.
