@@ -123,7 +123,7 @@ def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int 
 
     import sb3_skewfit.envs  # noqa: F401
     from sb3_skewfit import SkewFitReplayBuffer, VAETrainingCallback
-    from sb3_skewfit.latent import LatentGoalVecEnv
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
 
     th.set_num_threads(1)
     th.manual_seed(seed)

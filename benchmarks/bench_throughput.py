@@ -1,6 +1,6 @@
 """Env steps/s of RIG + Skew-Fit from pixels against plain SAC + HER on the same latent envs.
 
-Both runs: SAC on SkewFit/VisualDoor-v0 through a :class:`~sb3_skewfit.latent.LatentGoalVecEnv`
+Both runs: SAC on SkewFit/VisualDoor-v0 through a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`
 (ConvVAE latent 16, beta 20), the same networks and SAC settings (the ``#cpu`` profile: [400, 300],
 batch 128, 1 gradient step per step), the same ``--steps`` and ``--learning-starts``.
 
@@ -39,7 +39,7 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
     import sb3_skewfit.envs  # noqa: F401
     from sb3_skewfit.buffer import SkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
-    from sb3_skewfit.latent import LatentGoalVecEnv
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
 
     th.manual_seed(seed)
     skewfit = kind == "skewfit"

@@ -25,9 +25,9 @@ import sb3_skewfit.envs  # noqa: E402,F401
 _EXPORTS = {
     "SkewFitReplayBuffer": "sb3_skewfit.buffer",
     "VAETrainingCallback": "sb3_skewfit.callbacks",
-    "ExplorationGoalVecEnv": "sb3_skewfit.exploration",
-    "LatentGoalVecEnv": "sb3_skewfit.latent",
-    "GoalEvalCallback": "sb3_skewfit.evaluation",
+    "ExplorationGoalVecEnv": "sb3_skewfit.vec_env",
+    "LatentGoalVecEnv": "sb3_skewfit.vec_env",
+    "GoalEvalCallback": "sb3_skewfit.callbacks",
     "MlpVAE": "sb3_skewfit.vae",
     "ConvVAE": "sb3_skewfit.vae",
     "load_vae": "sb3_skewfit.vae",

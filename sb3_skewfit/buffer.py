@@ -53,11 +53,11 @@ from gymnasium import spaces
 from stable_baselines3 import HerReplayBuffer
 from stable_baselines3.common.preprocessing import get_obs_shape
 from stable_baselines3.common.type_aliases import DictReplayBufferSamples
-from stable_baselines3.common.vec_env import VecEnv, VecNormalize
+from stable_baselines3.common.vec_env import VecEnv, VecNormalize, unwrap_vec_wrapper
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity, pad_rows
-from sb3_skewfit.latent import FRAMES_INFO_KEY, find_latent_env, latent_distance_reward
+from sb3_skewfit.vec_env.latent_goal import FRAMES_INFO_KEY, LatentGoalVecEnv, latent_distance_reward
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import LOG_PROB_PRECISIONS
 from sb3_skewfit.skew import (
@@ -172,7 +172,7 @@ def _check_latent_space(observation_space: spaces.Space, env: VecEnv | None, fra
             f"(observation, achieved_goal, desired_goal: float32 vectors of one size), got {observation_space}"
         )
     if frame_shape is None:
-        wrapper = find_latent_env(env)
+        wrapper = unwrap_vec_wrapper(env, LatentGoalVecEnv)
         if wrapper is None:
             raise ValueError(
                 "SkewFitReplayBuffer(latent=True) needs the env wrapped in sb3_skewfit.latent.LatentGoalVecEnv "

@@ -15,7 +15,7 @@ RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, 
 Two additions to the zoo's behaviour: an entry may hold ``eval_env_kwargs`` (keyword arguments of
 the evaluation env on top of ``env_kwargs``, e.g. ``eval_goals: true`` for the presampled goal
 images; ``--eval-env-kwargs`` overrides them), and the zoo's evaluation callback is a
-:class:`~sb3_skewfit.evaluation.GoalEvalCallback` (true-state final metrics, the training VAE).
+:class:`~sb3_skewfit.callbacks.GoalEvalCallback` (true-state final metrics, the training VAE).
 """
 
 from __future__ import annotations
@@ -148,9 +148,8 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
     import sb3_skewfit.callbacks
     import sb3_skewfit.policies  # noqa: F401  (policy_kwargs strings name its extractor)
     from sb3_skewfit.buffer import SkewFitReplayBuffer
-    from sb3_skewfit.callbacks import VAETrainingCallback
+    from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
-    from sb3_skewfit.evaluation import GoalEvalCallback
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
     exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
@@ -438,7 +437,9 @@ def cmd_enjoy(argv: list[str]) -> None:
 
     rl_zoo3.enjoy.get_saved_hyperparams = saved_hyperparams
 
-    from sb3_skewfit.latent import find_latent_env
+    from stable_baselines3.common.vec_env import unwrap_vec_wrapper
+
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
 
     model_paths: list[str] = []
     original_model_path, original_create_env = rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env
@@ -450,7 +451,7 @@ def cmd_enjoy(argv: list[str]) -> None:
 
     def create_test_env(*a, **kw):
         env = original_create_env(*a, **kw)
-        latent = find_latent_env(env)
+        latent = unwrap_vec_wrapper(env, LatentGoalVecEnv)
         if latent is not None:
             # The policy acts on latents: encode with the VAE trained alongside it.
             model_path = model_paths[-1] if model_paths else "the model"

@@ -2,7 +2,7 @@
 
 Each LOGDIR is a folder holding runs (``<algo>/<ENV>_<n>/`` as rl_zoo3 writes them, or any folder
 below it). Per run the curve is read from ``evaluations.npz`` (SB3's EvalCallback: a metric per
-evaluation); :class:`~sb3_skewfit.evaluation.GoalEvalCallback` adds the true-state metrics there
+evaluation); :class:`~sb3_skewfit.callbacks.GoalEvalCallback` adds the true-state metrics there
 as ``final_<metric>`` arrays. Runs of one
 LOGDIR are one method: the plot shows the mean over its runs (seeds) and the spread (min-max
 band), one line per LOGDIR, against env steps.

@@ -2,7 +2,7 @@
 
 :func:`record_video` loads a model trained from pixels (an rl_zoo3 run folder: the model zip and
 the VAE saved with it, ``<model>_vae.pt`` beside a checkpoint or the run's ``vae.pt``), runs
-episodes on the image env through a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` with that VAE
+episodes on the image env through a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv` with that VAE
 and the deterministic policy, and writes an MP4 (``cv2.VideoWriter``, ``mp4v``). Where OpenCV
 cannot write it, the frames go to a folder of PNG files instead. Frames are written as they are
 produced, so long videos need no more memory than one frame.
@@ -119,7 +119,7 @@ def record_video(
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
-    from sb3_skewfit.latent import LatentGoalVecEnv
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
     from sb3_skewfit.vae import load_vae
 
     if int(n_episodes) < 1:

@@ -8,7 +8,7 @@ import sb3_skewfit.envs  # noqa: F401
 from sb3_skewfit.buffer import SkewFitReplayBuffer
 from sb3_skewfit.callbacks import SCHEDULES, VAETrainingCallback, resolve_schedule
 from sb3_skewfit.envs.four_rooms import FourRoomsEnv
-from sb3_skewfit.exploration import ExplorationGoalVecEnv
+from sb3_skewfit.vec_env import ExplorationGoalVecEnv
 from sb3_skewfit.vae import MlpVAE
 
 
@@ -224,7 +224,7 @@ def test_logged_stability_of_p_skewed(tmp_path):
 
 
 def test_spearman_rank_correlation():
-    from sb3_skewfit.evaluation import spearman
+    from sb3_skewfit.callbacks.goal_eval import spearman
 
     assert spearman(np.array([1.0, 2, 3, 4]), np.array([10.0, 20, 35, 40])) == pytest.approx(1.0)
     assert spearman(np.array([1.0, 2, 3, 4]), np.array([4.0, 3, 2, 1])) == pytest.approx(-1.0)

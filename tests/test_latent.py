@@ -10,9 +10,9 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
 from sb3_skewfit.buffer import SkewFitReplayBuffer
-from sb3_skewfit.callbacks import VAETrainingCallback, build_density_model
-from sb3_skewfit.evaluation import GoalEvalCallback
-from sb3_skewfit.latent import LatentGoalVecEnv, latent_distance_reward
+from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback, build_density_model
+from sb3_skewfit.vec_env import LatentGoalVecEnv
+from sb3_skewfit.vec_env.latent_goal import latent_distance_reward
 from sb3_skewfit.vae import ConvVAE, save_vae
 from cli_helpers import run_cli
 
@@ -476,7 +476,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
         for variant in ("", "#rig", "#hazan", "#cpu", "#rig-cpu"):
             entry = entries[env_id + variant]
             kwargs = eval(entry["replay_buffer_kwargs"])
-            wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.latent.LatentGoalVecEnv"]
+            wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.vec_env.LatentGoalVecEnv"]
             vae = entry["callback"][0]["sb3_skewfit.callbacks.VAETrainingCallback"]
             assert kwargs["latent"] and (wrapper["latent_dim"], wrapper["beta"]) == (table["latent_dim"], table["beta"])
             assert entry["eval_env_kwargs"]["eval_goals"] is True and entry["gamma"] == 0.99
@@ -533,7 +533,7 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
 @pytest.mark.parametrize(
     "params, message",
     [
-        ("vec_env_wrapper:[{'sb3_skewfit.latent.LatentGoalVecEnv': dict(source='uniform')}]", "exploration goal source"),
+        ("vec_env_wrapper:[{'sb3_skewfit.vec_env.LatentGoalVecEnv': dict(source='uniform')}]", "exploration goal source"),
         ("replay_buffer_kwargs:dict(latent=True, alpha=0.5)", "alpha must be a number <= 0"),
     ],
 )

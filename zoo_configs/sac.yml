@@ -45,7 +45,7 @@ SkewFit/FourRooms-v0: &four_rooms
   # (p_skewed over the buffer); alpha = -1 (Skew-Fit, Table 3); N = 10 latents for log q (C.1).
   replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.exploration.ExplorationGoalVecEnv:
+    - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:
@@ -99,7 +99,7 @@ SkewFit/VisualDoor-v0: &visual_door
   # Table 3: alpha = -1/2, goals from p_skewed; C.3: 20/30/50 relabelling; Table 2: N = 10 latents for log q.
   replay_buffer_kwargs: "dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv: &door_wrapper
+    - sb3_skewfit.vec_env.LatentGoalVecEnv: &door_wrapper
         latent_dim: 16             # Table 3
         beta: 1.0                  # deviation: Table 3's 20 collapses the VAE here (see the note at the top)
         source: skewed             # Table 3 "Sample Goals From p_skewed" (Alg. 2 l. 6)
@@ -119,7 +119,7 @@ SkewFit/VisualDoor-v0#rig: &visual_door_rig
   <<: *visual_door
   replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *door_wrapper
         source: prior              # Alg. 2 l. 5: z_g ~ p(z)
 
@@ -157,7 +157,7 @@ SkewFit/VisualDoor-v0#rig-cpu:
   <<: *visual_door_cpu
   replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *door_wrapper
         source: prior              # Alg. 2 l. 5
 
@@ -168,7 +168,7 @@ SkewFit/VisualPusher-v0: &visual_pusher
   # Table 3: alpha = -1, goals from q_phi^G (the VAE prior; the VAE itself is trained on p_skewed).
   replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv: &pusher_wrapper
+    - sb3_skewfit.vec_env.LatentGoalVecEnv: &pusher_wrapper
         latent_dim: 4              # Table 3
         beta: 1.0                  # deviation: Table 3's 20 collapses the VAE here (see the note at the top)
         source: prior              # Table 3 "Sample Goals From q_phi^G"
@@ -191,7 +191,7 @@ SkewFit/VisualPusher-v0#cpu: &visual_pusher_cpu
   monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
   replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pusher_wrapper
 
 SkewFit/VisualPusher-v0#rig-cpu:
@@ -205,7 +205,7 @@ SkewFit/VisualPickup-v0: &visual_pickup
   # Table 3: alpha = -1, goals from p_skewed.
   replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv: &pickup_wrapper
+    - sb3_skewfit.vec_env.LatentGoalVecEnv: &pickup_wrapper
         latent_dim: 16             # Table 3
         beta: 1.5                  # deviation: Table 3's 30, scaled as the door's and pusher's 20 -> 1
         source: skewed             # Table 3 "Sample Goals From p_skewed"
@@ -218,7 +218,7 @@ SkewFit/VisualPickup-v0#rig: &visual_pickup_rig
   <<: *visual_pickup
   replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
         source: prior              # Alg. 2 l. 5
 
@@ -232,14 +232,14 @@ SkewFit/VisualPickup-v0#cpu: &visual_pickup_cpu
   monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
   replay_buffer_kwargs: "dict(latent=True, alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=4)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
 
 SkewFit/VisualPickup-v0#rig-cpu:
   <<: *visual_pickup_cpu
   replay_buffer_kwargs: "dict(latent=True, alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
   vec_env_wrapper:
-    - sb3_skewfit.latent.LatentGoalVecEnv:
+    - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
         source: prior              # Alg. 2 l. 5
 
@@ -264,7 +264,7 @@ SkewFit/AntGoal-v0: &ant
   # Table 4: alpha = -2.5, N = 10; C.3: 20/30/50 relabelling with p_skewed goals.
   replay_buffer_kwargs: "dict(alpha=-2.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
   vec_env_wrapper:
-    - sb3_skewfit.exploration.ExplorationGoalVecEnv:
+    - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Table 4 "Sample Goals From p_skewed"
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:

@@ -13,7 +13,7 @@ the encoder in one batched call. The frames travel to the replay buffer through 
 ``goal``: the episode's goal frame), so a :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer` built
 with ``latent=True`` stores them once and re-encodes them after each VAE update.
 
-Goals (the exploration-goal logic of :class:`~sb3_skewfit.exploration.ExplorationGoalVecEnv`): at
+Goals (the exploration-goal logic of :class:`~sb3_skewfit.vec_env.ExplorationGoalVecEnv`): at
 every episode start, with a goal sampler attached (the buffer, by the
 :class:`~sb3_skewfit.callbacks.VAETrainingCallback`),
 
@@ -34,11 +34,11 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env import VecEnv
 
-from sb3_skewfit.exploration import ExplorationGoalVecEnv
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import ConvVAE, load_vae
+from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv
 
 FRAMES_INFO_KEY = "frames"
 
@@ -47,15 +47,6 @@ def latent_distance_reward(achieved: np.ndarray, desired: np.ndarray) -> np.ndar
     """r = -||z' - z_g|| over the last axis (Alg. 2 l. 16), float32."""
     diff = np.asarray(achieved, dtype=np.float32) - np.asarray(desired, dtype=np.float32)
     return -np.sqrt(np.einsum("...i,...i->...", diff, diff))
-
-
-def find_latent_env(env: VecEnv | None) -> LatentGoalVecEnv | None:
-    """The :class:`LatentGoalVecEnv` in a VecEnv wrapper chain, or None."""
-    while env is not None:
-        if isinstance(env, LatentGoalVecEnv):
-            return env
-        env = env.venv if isinstance(env, VecEnvWrapper) else None
-    return None
 
 
 class LatentGoalVecEnv(ExplorationGoalVecEnv):

@@ -6,16 +6,16 @@ first phase, from p_skewed by SIR once the skew starts (Alg. 2 l. 26-30). After 
 calls :meth:`SkewFitReplayBuffer.refresh`, which recomputes every stored state's log density and
 rebuilds the SIR table, so exploration goals and relabelled goals follow the new model.
 
-It runs in ``_on_rollout_end``: after the rollout and before the gradient steps of the policy.
+It runs in ``_on_rollout_end``: after the rollout and before the gradient steps of the policy. The
+schedules are those of :mod:`sb3_skewfit.callbacks.schedules`.
 
-From pixels (App. C.4, Alg. 2) the VAE is the one the :class:`~sb3_skewfit.latent.LatentGoalVecEnv`
+From pixels (App. C.4, Alg. 2) the VAE is the one the :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`
 of the training env owns: the callback trains it on frames from the buffer's frame store; the
 refresh re-encodes every stored frame, and the wrapper re-encodes its current frames and goals.
 """
 
 from __future__ import annotations
 
-import copy
 import os
 import time
 import warnings
@@ -26,94 +26,14 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Image
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
 from sb3_skewfit.buffer import SkewFitReplayBuffer
-from sb3_skewfit.exploration import ExplorationGoalVecEnv, check_goal_source
-from sb3_skewfit.latent import LatentGoalVecEnv, find_latent_env
+from sb3_skewfit.callbacks.schedules import SCHEDULES, resolve_schedule
 from sb3_skewfit.skew import SKEW_PHASE_UNIFORM_FRACTION
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
-
-# A schedule is a list of phases; a phase lasts while (steps since start_step) < until (None: for
-# ever) and trains the VAE every ``every`` env steps for ``batches`` batches, uniformly (MLE) if
-# not ``skew``. In a ``skew`` phase each batch mixes uniform buffer samples (a fraction
-# ``uniform_fraction``, default :data:`SKEW_PHASE_UNIFORM_FRACTION`) with p_skewed samples: Alg. 2
-# l. 29-30 fine-tunes the VAE on uniform data AND on p_skewed data after the MLE phase.
-
-SCHEDULES: dict[str, dict[str, Any]] = {
-    # App. C.2: batch 256, 1000 batches each time. The first training is MLE: the density estimates
-    # of an untrained VAE are meaningless, so skewing by them would be noise.
-    "four_rooms": {
-        "batch_size": 256,
-        "phases": [
-            {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
-            {"until": None, "every": 1000, "batches": 1000, "skew": True},
-        ],
-    },
-    # App. C.5 schedule 1 (Visual Door): MLE every 500 steps for 1000 batches for the first 5K
-    # steps, then Skew-Fit every 500 steps for 200 batches. VAE batch 64 (Table 2).
-    "c5_1": {
-        "batch_size": 64,
-        "phases": [
-            {"until": 5000, "every": 500, "batches": 1000, "skew": False},
-            {"until": None, "every": 500, "batches": 200, "skew": True},
-        ],
-    },
-    # App. C.5 schedule 2 (Visual Pusher, Visual Pickup): as 1 until 50K steps, then every 1000.
-    "c5_2": {
-        "batch_size": 64,
-        "phases": [
-            {"until": 5000, "every": 500, "batches": 1000, "skew": False},
-            {"until": 50000, "every": 500, "batches": 200, "skew": True},
-            {"until": None, "every": 1000, "batches": 200, "skew": True},
-        ],
-    },
-    # App. C.5 schedule 3 (Ant, Table 4): MLE every 4000 steps for 1000 batches for 40K steps, then
-    # Skew-Fit every 4000 steps for 200 batches.
-    "c5_3": {
-        "batch_size": 64,
-        "phases": [
-            {"until": 40000, "every": 4000, "batches": 1000, "skew": False},
-            {"until": None, "every": 4000, "batches": 200, "skew": True},
-        ],
-    },
-}
-
-
-def resolve_schedule(schedule: str | list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """A named preset (see :data:`SCHEDULES`) or a list of phase dicts, validated."""
-    if isinstance(schedule, str):
-        if schedule not in SCHEDULES:
-            raise ValueError(f"unknown VAE schedule {schedule!r}: use one of {sorted(SCHEDULES)} or a list of phases")
-        phases = copy.deepcopy(SCHEDULES[schedule]["phases"])
-    else:
-        phases = [dict(p) for p in schedule]
-    if not phases:
-        raise ValueError("VAE schedule needs at least one phase")
-    previous = -1
-    for i, p in enumerate(phases):
-        unknown = set(p) - {"until", "every", "batches", "skew", "uniform_fraction"}
-        if unknown:
-            raise ValueError(
-                f"VAE schedule phase {i} has unknown keys {sorted(unknown)} (allowed: until, every, batches, skew, uniform_fraction)"
-            )
-        for key in ("every", "batches"):
-            if not isinstance(p.get(key), int) or p[key] < 1:
-                raise ValueError(f"VAE schedule phase {i}: {key} must be an integer >= 1, got {p.get(key)!r}")
-        p.setdefault("skew", True)
-        p["skew"] = bool(p["skew"])
-        fraction = p.get("uniform_fraction", SKEW_PHASE_UNIFORM_FRACTION if p["skew"] else 1.0)
-        if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 <= fraction <= 1.0:
-            raise ValueError(f"VAE schedule phase {i}: uniform_fraction must be a number in [0, 1], got {fraction!r}")
-        p["uniform_fraction"] = float(fraction) if p["skew"] else 1.0
-        until = p.get("until")
-        if until is None and i != len(phases) - 1:
-            raise ValueError(f"VAE schedule phase {i}: only the last phase may have until=None")
-        if until is not None and (not isinstance(until, int) or until <= previous):
-            raise ValueError(f"VAE schedule phase {i}: until must be an increasing integer, got {until!r}")
-        p["until"] = until
-        previous = until if until is not None else previous
-    return phases
+from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
+from sb3_skewfit.vec_env.exploration_goal import check_goal_source
 
 
 def build_density_model(goal_space: spaces.Space, model_class: str | None = None, **kwargs: Any) -> VAE:
@@ -141,7 +61,7 @@ def build_density_model(goal_space: spaces.Space, model_class: str | None = None
         if not is_frame or shape[-1] not in (1, 3):
             raise ValueError(
                 f"model_class 'conv' needs uint8 frames (height, width, channels), got {goal_space}: "
-                "wrap the image env in sb3_skewfit.latent.LatentGoalVecEnv (no VecTransposeImage)"
+                "wrap the image env in sb3_skewfit.vec_env.LatentGoalVecEnv (no VecTransposeImage)"
             )
         return ConvVAE(image_shape=shape, **kwargs)
     raise ValueError(f"model_class must be 'mlp' or 'conv', got {model_class!r}")
@@ -172,16 +92,6 @@ def _vae_summary(vae: VAE) -> str:
     return ", ".join(f"{k} {vae.config()[k]}" for k in ("latent_dim", "beta", "recon_reduction") if k in vae.config())
 
 
-def find_vec_wrapper(env: VecEnv, cls: type) -> Any:
-    """The first VecEnvWrapper of type ``cls`` in a VecEnv chain, or None."""
-    while True:
-        if isinstance(env, cls):
-            return env
-        if not isinstance(env, VecEnvWrapper):
-            return None
-        env = env.venv
-
-
 class VAETrainingCallback(BaseCallback):
     """Trains the density model on buffer samples per schedule, then refreshes p_skewed.
 
@@ -189,7 +99,7 @@ class VAETrainingCallback(BaseCallback):
         of phases ``{"until": steps or None, "every": steps, "batches": n, "skew": bool}``
     :param batch_size: VAE batch size; None takes the preset's (256 for Four Rooms, 64 for C.5)
     :param model_class: ``"mlp"`` (state goals), ``"conv"`` (image goals) or None (conv for
-        frames, mlp for vectors). With a :class:`~sb3_skewfit.latent.LatentGoalVecEnv` the VAE is
+        frames, mlp for vectors). With a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv` the VAE is
         the wrapper's (its latent_dim / beta are set there) and must be conv
     :param vae_kwargs: keyword arguments of the VAE (latent_dim, beta, hidden_sizes, ...); not
         with a LatentGoalVecEnv
@@ -269,12 +179,12 @@ class VAETrainingCallback(BaseCallback):
                 "VAETrainingCallback needs replay_buffer_class=SkewFitReplayBuffer, "
                 f"got {type(self.model.replay_buffer).__name__}"
             )
-        self.latent_env = find_latent_env(self.training_env)
+        self.latent_env = unwrap_vec_wrapper(self.training_env, LatentGoalVecEnv)
         if self.latent_env is not None:
             self._use_latent_env_vae(self.latent_env)
         elif self.buffer.latent:
             raise TypeError(
-                "SkewFitReplayBuffer(latent=True) needs the training env wrapped in sb3_skewfit.latent.LatentGoalVecEnv"
+                "SkewFitReplayBuffer(latent=True) needs the training env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv"
             )
         elif self.load_path is not None:
             self.load(self.load_path)
@@ -349,7 +259,7 @@ class VAETrainingCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         self._check_schedule_position()
-        wrapper = find_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
+        wrapper = unwrap_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
         if wrapper is not None:
             wrapper.attach(self.buffer, self.exploration_goal_source)
             # learn() reset the env before this callback started: the episodes in progress get

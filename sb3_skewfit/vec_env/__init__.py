@@ -1,0 +1,14 @@
+"""VecEnv wrappers for goal-conditioned exploration (Alg. 2 l. 5-6) and RIG's latent goal space.
+
+- :class:`ExplorationGoalVecEnv`: each episode's goal drawn from p_skewed over the replay buffer
+  (Skew-Fit) or from the generative model (RIG), rewards recomputed against it.
+- :class:`LatentGoalVecEnv`: image goal observations encoded into VAE latents, with the same
+  exploration goals (App. C.4).
+
+Find one in a wrapper chain with SB3's :func:`~stable_baselines3.common.vec_env.unwrap_vec_wrapper`.
+"""
+
+from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv
+from sb3_skewfit.vec_env.latent_goal import LatentGoalVecEnv
+
+__all__ = ["ExplorationGoalVecEnv", "LatentGoalVecEnv"]
