@@ -58,10 +58,12 @@ class GoalEvalCallback(EvalCallback):
         on each model saved there. Without it the best mean reward triggers
         ``callback_on_new_best``, as in SB3
     :param metric_keys: info keys to log as ``eval/final_<key>`` (the value at each episode's last
-        step, averaged over episodes); None logs those of :data:`DEFAULT_METRICS` the env reports
+        step, averaged over episodes); None logs those of
+        :data:`~sb3_skewfit.evaluation.DEFAULT_METRICS` the env reports
     :param best_metric: the final metric (lower is better) that picks ``best_model``: ``"auto"``
-        (the first of :data:`DEFAULT_METRICS` the env reports, ``hand_distance`` only if it is the
-        only one), an info key, or None for SB3's choice by mean reward
+        (the first of :data:`~sb3_skewfit.evaluation.DEFAULT_METRICS` the env reports,
+        ``hand_distance`` only if it is the only one), an info key, or None for SB3's choice by
+        mean reward
     """
 
     def __init__(
