@@ -151,6 +151,7 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
     from sb3_skewfit.callbacks import VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
     from sb3_skewfit.evaluation import GoalEvalCallback
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
     exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
@@ -219,7 +220,7 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
                 if self.save_freq > 0:
                     cb.save_freq = -1  # its VAE is saved with each checkpoint set instead
                 if self.continue_training and cb.load_path is None:
-                    cb.load_path = vae_checkpoint_for(self.trained_agent)
+                    cb.load_path = find_vae_checkpoint(self.trained_agent, required=False)
 
         def save_trained_model(self, model) -> None:
             super().save_trained_model(model)
@@ -316,15 +317,6 @@ def replay_buffer_checkpoint_for(agent_path: str) -> str | None:
         return None
     path = os.path.join(os.path.dirname(agent_path), f"{match.group(1)}_replay_buffer_{match.group(2)}_steps.pkl")
     return path if os.path.isfile(path) else None
-
-
-def vae_checkpoint_for(agent_path: str) -> str | None:
-    """The VAE saved with a model: ``<name>_vae.pt`` beside a checkpoint, or the run's ``vae.pt``."""
-    stem = agent_path[:-4] if agent_path.endswith(".zip") else agent_path
-    for candidate in (stem + "_vae.pt", os.path.join(os.path.dirname(agent_path), "vae.pt")):
-        if os.path.isfile(candidate):
-            return candidate
-    return None
 
 
 def _zoo_argv(rest: list[str], algo: str, env_id: str, has_conf: bool, algo_flag: str) -> list[str]:
@@ -439,6 +431,7 @@ def cmd_enjoy(argv: list[str]) -> None:
     rl_zoo3.enjoy.get_saved_hyperparams = saved_hyperparams
 
     from sb3_skewfit.latent import find_latent_env
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
     model_paths: list[str] = []
     original_model_path, original_create_env = rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env
@@ -454,7 +447,7 @@ def cmd_enjoy(argv: list[str]) -> None:
         if latent is not None:
             # The policy acts on latents: encode with the VAE trained alongside it.
             model_path = model_paths[-1] if model_paths else "the model"
-            checkpoint = vae_checkpoint_for(model_path) if model_paths else None
+            checkpoint = find_vae_checkpoint(model_path, required=False) if model_paths else None
             if checkpoint is None:
                 raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
             latent.load_vae_weights(checkpoint)
@@ -491,6 +484,7 @@ def cmd_record_video(argv: list[str]) -> None:
     import numpy as np
     from rl_zoo3.utils import EnvironmentName, StoreDict, get_model_path
 
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.video import record_video
 
     env_kwargs: dict[str, Any] = {}
@@ -505,7 +499,7 @@ def cmd_record_video(argv: list[str]) -> None:
         )
     except (AssertionError, ValueError) as e:
         raise CLIError(str(e).strip().splitlines()[0] if str(e).strip() else f"no trained {args.algo} model for {args.env}") from None
-    vae_path = vae_checkpoint_for(model_path)
+    vae_path = find_vae_checkpoint(model_path, required=False)
     if vae_path is None:
         raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
     output = args.output or os.path.join(log_path, "videos", f"{name_prefix}.mp4")

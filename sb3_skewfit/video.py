@@ -80,15 +80,6 @@ class FrameWriter:
         self.close()
 
 
-def find_vae_checkpoint(model_path: str) -> str:
-    """The VAE saved with a model (``<model>_vae.pt``, else ``vae.pt`` in the model's folder)."""
-    stem = model_path[:-4] if model_path.endswith(".zip") else model_path
-    for candidate in (stem + "_vae.pt", os.path.join(os.path.dirname(model_path), "vae.pt")):
-        if os.path.isfile(candidate):
-            return candidate
-    raise FileNotFoundError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
-
-
 def record_video(
     model_path: str,
     env_id: str,
@@ -120,7 +111,7 @@ def record_video(
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
     from sb3_skewfit.latent import LatentGoalVecEnv
-    from sb3_skewfit.vae import load_vae
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint, load_vae
 
     if int(n_episodes) < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_skewfit.cli import CLIError, config_dir, load_config, vae_checkpoint_for
+from sb3_skewfit.cli import CLIError, config_dir, load_config
+from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 from cli_helpers import run_cli as run
 
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
@@ -98,7 +99,7 @@ def test_train_then_enjoy_and_resume(tmp_path):
     run_dir = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
     assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file()
     assert (run_dir / "vae.pt").is_file() and (run_dir / "rl_model_200_steps_vae.pt").is_file()
-    assert vae_checkpoint_for(str(run_dir / "rl_model_200_steps.zip")) == str(run_dir / "rl_model_200_steps_vae.pt")
+    assert find_vae_checkpoint(str(run_dir / "rl_model_200_steps.zip")) == str(run_dir / "rl_model_200_steps_vae.pt")
     # The trained policy is evaluated on the env's own goals: one line, and the numbers in a file.
     line = [ln for ln in result.stdout.splitlines() if ln.startswith("Final evaluation:")]
     assert line and "100 episodes on the env's goals, success " in line[0] and "final_distance mean" in line[0]

@@ -8,7 +8,6 @@ import pytest
 import torch
 from torch.distributions import MultivariateNormal, Normal
 
-from sb3_skewfit import vae as vae_module
 from sb3_skewfit.vae import (
     CHECKPOINT_FORMAT,
     ConvVAE,
@@ -16,9 +15,13 @@ from sb3_skewfit.vae import (
     as_tensor,
     build_vae,
     check_input_shape,
+    find_vae_checkpoint,
     load_vae,
     save_vae,
 )
+from sb3_skewfit.vae import checkpoint as checkpoint_module
+from sb3_skewfit.vae import conv as conv_module
+from sb3_skewfit.vae import precision as precision_module
 
 
 @pytest.fixture(autouse=True)
@@ -211,7 +214,7 @@ def test_subpixel_decoder_is_the_deconvolution():
     with torch.no_grad():
         model.decoder[-1].bias.uniform_(-0.5, 0.5)  # distinct per-channel biases
         z = torch.randn(7, 5)
-        blocks = vae_module._SubPixelDecoder(model, torch.float32)(z)  # (B, 16, 16, 3, 3, 3)
+        blocks = conv_module._SubPixelDecoder(model, torch.float32)(z)  # (B, 16, 16, 3, 3, 3)
         images = blocks.permute(0, 1, 3, 2, 4, 5).reshape(7, 48, 48, 3).permute(0, 3, 1, 2)
         torch.testing.assert_close(images, model.decode(z), rtol=1e-5, atol=1e-5)
 
@@ -241,14 +244,14 @@ def test_bfloat16_log_prob_close_to_float32(layout):
 
 
 def test_precision_names(monkeypatch):
-    assert isinstance(vae_module.native_bfloat16("cpu"), bool)
-    assert vae_module.native_bfloat16("meta") is False
-    assert vae_module.resolve_precision("float32", "cpu") == torch.float32
-    assert vae_module.resolve_precision("bfloat16", "cpu") == torch.bfloat16
-    monkeypatch.setattr(vae_module, "native_bfloat16", lambda device: False)
-    assert vae_module.resolve_precision("auto", "cpu") == torch.float32
-    monkeypatch.setattr(vae_module, "native_bfloat16", lambda device: True)
-    assert vae_module.resolve_precision("auto", "cpu") == torch.bfloat16
+    assert isinstance(precision_module.native_bfloat16("cpu"), bool)
+    assert precision_module.native_bfloat16("meta") is False
+    assert precision_module.resolve_precision("float32", "cpu") == torch.float32
+    assert precision_module.resolve_precision("bfloat16", "cpu") == torch.bfloat16
+    monkeypatch.setattr(precision_module, "native_bfloat16", lambda device: False)
+    assert precision_module.resolve_precision("auto", "cpu") == torch.float32
+    monkeypatch.setattr(precision_module, "native_bfloat16", lambda device: True)
+    assert precision_module.resolve_precision("auto", "cpu") == torch.bfloat16
     with pytest.raises(ValueError, match=r"precision must be one of \('float32', 'bfloat16', 'auto'\), got 'fp16'"):
         MlpVAE(2).log_prob(np.zeros((1, 2), dtype=np.float32), precision="fp16")
 
@@ -465,7 +468,7 @@ def test_save_is_atomic(tmp_path, monkeypatch):
         f.write(b"half a checkpoint")
         raise RuntimeError("disk full")
 
-    monkeypatch.setattr(vae_module.torch, "save", crashing_save)
+    monkeypatch.setattr(checkpoint_module.torch, "save", crashing_save)
     with pytest.raises(RuntimeError, match="disk full"):
         save_vae(path, MlpVAE(2, latent_dim=2, hidden_sizes=(8,)), extra={"version": 2})
     monkeypatch.undo()
@@ -532,3 +535,16 @@ def test_as_tensor():
     assert tensor.dtype == torch.float32 and tensor.shape == (3, 2)
     assert as_tensor(np.zeros(2, np.uint8), dtype=None).dtype == torch.uint8
     assert as_tensor([[1, 2]]).dtype == torch.float32
+
+
+def test_find_vae_checkpoint(tmp_path):
+    """``<model>_vae.pt`` beside the model first, else the folder's ``vae.pt``; none: an error or None."""
+    model = tmp_path / "rl_model_200_steps.zip"
+    with pytest.raises(FileNotFoundError, match="no VAE checkpoint .* beside .*rl_model_200_steps.zip"):
+        find_vae_checkpoint(str(model))
+    assert find_vae_checkpoint(str(model), required=False) is None
+    (tmp_path / "vae.pt").write_bytes(b"")
+    assert find_vae_checkpoint(str(model)) == str(tmp_path / "vae.pt")
+    (tmp_path / "rl_model_200_steps_vae.pt").write_bytes(b"")
+    assert find_vae_checkpoint(str(model)) == str(tmp_path / "rl_model_200_steps_vae.pt")
+    assert find_vae_checkpoint(str(tmp_path / "rl_model_200_steps"), required=False) == str(tmp_path / "rl_model_200_steps_vae.pt")
