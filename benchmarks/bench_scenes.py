@@ -25,7 +25,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
 
-from sb3_skewfit.wrappers import get_image_goal_wrapper  # noqa: E402
+from sb3_skewfit.envs.image_goal import get_image_goal_wrapper  # noqa: E402
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
 THIRD_PARTY_IDS = ["SkewFit/VisualFetchPush-v0", "SkewFit/VisualFetchPickAndPlace-v0"]

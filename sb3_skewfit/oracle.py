@@ -34,7 +34,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from sb3_skewfit.envs.four_rooms import free_cell_mask, project_to_free, step_dynamics
+from sb3_skewfit.envs.four_rooms import step_dynamics
+from sb3_skewfit.envs.walls import free_cell_mask, project_to_free
 from sb3_skewfit.metrics import grid_entropy, histogram_2d
 from sb3_skewfit.skew import (
     SKEW_PHASE_UNIFORM_FRACTION,

@@ -4,16 +4,15 @@ import pytest
 from stable_baselines3.common.env_checker import check_env
 
 import sb3_skewfit.envs  # noqa: F401  (registers SkewFit/FourRooms-v0)
-from sb3_skewfit.envs.four_rooms import (
+from sb3_skewfit.envs.four_rooms import FourRoomsEnv, step_dynamics
+from sb3_skewfit.envs.walls import (
     WALL_EPS,
-    FourRoomsEnv,
     four_rooms_walls,
     free_cell_mask,
     in_wall,
     move_with_walls,
     project_to_free,
     sample_free,
-    step_dynamics,
 )
 
 WALLS = four_rooms_walls()
@@ -343,7 +342,7 @@ def test_functions_bad_input_raises():
 
 @pytest.mark.parametrize("name", ["four_rooms", "u_shape", "serpentine", "open"])
 def test_named_wall_maps_leave_the_start_free_and_every_room_reachable(name):
-    from sb3_skewfit.envs.four_rooms import named_walls
+    from sb3_skewfit.envs.walls import named_walls
 
     env = FourRoomsEnv(walls=name)
     np.testing.assert_array_equal(env.walls, named_walls(name).reshape(-1, 4))

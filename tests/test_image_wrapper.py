@@ -12,9 +12,10 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 import sb3_skewfit.envs  # noqa: F401  (registers the envs)
 from sb3_skewfit import rendering
 from sb3_skewfit.envs.goal_sets import GoalSet, cache_dir, generate_goal_set, goal_set_for
-from sb3_skewfit.envs.scenes import PusherEnv, get_sim_state, set_sim_state
+from sb3_skewfit.envs.image_goal import ImageGoalWrapper, get_image_goal_wrapper
+from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
+from sb3_skewfit.envs.tabletop import PusherEnv
 from sb3_skewfit.rendering import OffscreenRenderer, RenderingBackendError, check_gl_backend, make_camera
-from sb3_skewfit.wrappers import ImageGoalWrapper, get_image_goal_wrapper
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
 FETCH_IDS = [
@@ -274,7 +275,7 @@ def test_pusher_step_and_render_rate():
 def test_every_fetch_task_builds_and_steps_without_touching_gymnasium_robotics(task):
     from gymnasium_robotics.utils import mujoco_utils
 
-    from sb3_skewfit.wrappers import make_fetch_env
+    from sb3_skewfit.envs.fetch import make_fetch_env
 
     before = mujoco_utils.set_joint_qpos
     env = make_fetch_env(task)

@@ -163,7 +163,7 @@ def test_oracle_takes_a_layout(tmp_path):
     main(["--iterations", "1", "--goals-per-iteration", "50", "--vae-batches", "5", "--init-batches", "5",
           "--batch-size", "32", "--env-kwargs", "walls:serpentine", "--output", str(out), "--quiet"])
     run = json.loads(out.read_text())["runs"][0]
-    from sb3_skewfit.envs.four_rooms import serpentine_walls
+    from sb3_skewfit.envs.walls import serpentine_walls
 
     np.testing.assert_allclose(run["walls"], serpentine_walls())
     assert run["config"]["env_kwargs"] == {"walls": "serpentine"}

@@ -8,7 +8,8 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 
 import sb3_skewfit.envs  # noqa: F401  (registers the envs)
 from sb3_skewfit.envs.ant_goal import AntGoalEnv
-from sb3_skewfit.envs.scenes import (
+from sb3_skewfit.envs.mujoco_utils import get_sim_state
+from sb3_skewfit.envs.tabletop import (
     ASSET_DIR,
     SCENES,
     DoorEnv,
@@ -16,7 +17,6 @@ from sb3_skewfit.envs.scenes import (
     PusherEnv,
     SceneCompileError,
     build_scene_xml,
-    get_sim_state,
     load_scene_model,
 )
 

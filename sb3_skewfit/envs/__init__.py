@@ -15,10 +15,10 @@ def _register(env_id: str, entry_point: str, **kwargs) -> None:
 _register("SkewFit/FourRooms-v0", "sb3_skewfit.envs.four_rooms:FourRoomsEnv", max_episode_steps=20)
 
 # App. D tabletop tasks, path lengths of Table 3; state-based envs and their 48 x 48 image variants.
-_register("SkewFit/Pusher-v0", "sb3_skewfit.envs.scenes:PusherEnv", max_episode_steps=50)
-_register("SkewFit/Door-v0", "sb3_skewfit.envs.scenes:DoorEnv", max_episode_steps=100)
-_register("SkewFit/Pickup-v0", "sb3_skewfit.envs.scenes:PickupEnv", max_episode_steps=50)
-_image_goal_env = "sb3_skewfit.wrappers:make_image_goal_env"
+_register("SkewFit/Pusher-v0", "sb3_skewfit.envs.tabletop.pusher:PusherEnv", max_episode_steps=50)
+_register("SkewFit/Door-v0", "sb3_skewfit.envs.tabletop.door:DoorEnv", max_episode_steps=100)
+_register("SkewFit/Pickup-v0", "sb3_skewfit.envs.tabletop.pickup:PickupEnv", max_episode_steps=50)
+_image_goal_env = "sb3_skewfit.envs.image_goal:make_image_goal_env"
 _register("SkewFit/VisualPusher-v0", _image_goal_env, max_episode_steps=50, kwargs={"base": "SkewFit/Pusher-v0"})
 _register("SkewFit/VisualDoor-v0", _image_goal_env, max_episode_steps=100, kwargs={"base": "SkewFit/Door-v0"})
 _register("SkewFit/VisualPickup-v0", _image_goal_env, max_episode_steps=50, kwargs={"base": "SkewFit/Pickup-v0"})
@@ -29,23 +29,23 @@ _register(
     "SkewFit/VisualFetchPush-v0",
     _image_goal_env,
     max_episode_steps=50,
-    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "push"}},
+    kwargs={"base": "sb3_skewfit.envs.fetch:make_fetch_env", "base_kwargs": {"task": "push"}},
 )
 _register(
     "SkewFit/VisualFetchReach-v0",
     _image_goal_env,
     max_episode_steps=50,
-    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "reach"}},
+    kwargs={"base": "sb3_skewfit.envs.fetch:make_fetch_env", "base_kwargs": {"task": "reach"}},
 )
 _register(
     "SkewFit/VisualFetchSlide-v0",
     _image_goal_env,
     max_episode_steps=50,
-    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "slide"}},
+    kwargs={"base": "sb3_skewfit.envs.fetch:make_fetch_env", "base_kwargs": {"task": "slide"}},
 )
 _register(
     "SkewFit/VisualFetchPickAndPlace-v0",
     _image_goal_env,
     max_episode_steps=50,
-    kwargs={"base": "sb3_skewfit.wrappers:make_fetch_env", "base_kwargs": {"task": "pick_and_place"}},
+    kwargs={"base": "sb3_skewfit.envs.fetch:make_fetch_env", "base_kwargs": {"task": "pick_and_place"}},
 )

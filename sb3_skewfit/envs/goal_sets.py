@@ -4,7 +4,7 @@ Rendering a goal image at every reset from an env state was a known slowness of 
 implementation, which evaluated Door and Pickup on presampled goals (500 for Pickup, "corrected"
 by simulating the grasp). Here a goal set is drawn from the env's own goal distribution with a
 seeded generator, every goal is corrected into a state the simulator really holds (the pickup cube
-is grasped or let settle, see :meth:`~sb3_skewfit.envs.scenes.TabletopGoalEnv.settle_goal`), its
+is grasped or let settle, see :meth:`~sb3_skewfit.envs.tabletop.TabletopGoalEnv.settle_goal`), its
 image is rendered, and the set is cached on disk:
 
 - cache folder: ``$SB3_SKEWFIT_CACHE/goal_sets`` if ``SB3_SKEWFIT_CACHE`` is set, otherwise
@@ -101,10 +101,16 @@ class GoalSet:
             return cls(f["states"], f["images"], json.loads(str(f["metadata"])))
 
 
-def _wrapper(env: gym.Env):
-    from sb3_skewfit.wrappers import get_image_goal_wrapper
-
-    return get_image_goal_wrapper(env)
+def _image_goal_wrapper(env: gym.Env):
+    """The layer of ``env`` that renders goal images: ``env`` itself or the first wrapper of its stack
+    with a ``render_goal_image`` method (an :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper`)."""
+    layer: Any = env
+    while True:
+        if callable(getattr(type(layer), "render_goal_image", None)):
+            return layer
+        if not isinstance(layer, gym.Wrapper):
+            raise TypeError(f"No ImageGoalWrapper in {env}")
+        layer = layer.env
 
 
 def _model_digest(model: mujoco.MjModel) -> str:
@@ -118,12 +124,12 @@ def _model_digest(model: mujoco.MjModel) -> str:
 def goal_set_metadata(env: gym.Env, n_goals: int, seed: int) -> dict[str, Any]:
     """Everything a goal set depends on (its cache key).
 
-    :param env: an env containing an :class:`~sb3_skewfit.wrappers.ImageGoalWrapper`
+    :param env: an env containing an :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper`
     :param n_goals: number of goals
     :param seed: generator seed
     :return: JSON-serialisable description
     """
-    wrapper = _wrapper(env)
+    wrapper = _image_goal_wrapper(env)
     inner = wrapper.env.unwrapped
     settings = {
         key: getattr(inner, key)
@@ -151,7 +157,7 @@ def generate_goal_set(env: gym.Env, n_goals: int, seed: int = 0, *, correct: boo
 
     The simulation is left as it was (every goal image is a save / write / render / restore).
 
-    :param env: an env containing an :class:`~sb3_skewfit.wrappers.ImageGoalWrapper`
+    :param env: an env containing an :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper`
     :param n_goals: number of goals
     :param seed: generator seed
     :param correct: store the state the simulator really holds for each goal (adapter
@@ -160,7 +166,7 @@ def generate_goal_set(env: gym.Env, n_goals: int, seed: int = 0, *, correct: boo
     """
     if n_goals < 1:
         raise ValueError(f"n_goals must be >= 1, got {n_goals}")
-    wrapper = _wrapper(env)
+    wrapper = _image_goal_wrapper(env)
     base, adapter = wrapper.env, wrapper.adapter
     rng = np.random.default_rng(seed)
     states, images = [], []
@@ -193,7 +199,7 @@ def goal_set_for(
 ) -> GoalSet:
     """The goal set of an env: loaded from the cache, or generated and cached.
 
-    :param env: an env containing an :class:`~sb3_skewfit.wrappers.ImageGoalWrapper`
+    :param env: an env containing an :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper`
     :param n_goals: number of goals
     :param seed: generator seed
     :param cache: read and write the cache
