@@ -54,7 +54,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
 
     :param venv: a VecEnv of image goal envs: Dict observations with uint8 ``observation`` and
         ``desired_goal`` frames of one shape (the ``achieved_goal`` frame is the observation frame,
-        as :class:`~sb3_skewfit.wrappers.ImageGoalWrapper` shows it)
+        as :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper` shows it)
     :param latent_dim: dimension of z (Table 3: 4 pusher, 16 door and pickup)
     :param beta: KL weight of the beta-VAE (Table 3: 20 pusher and door, 30 pickup, with the 2019 code's
         per-pixel mean loss; 1 here, see :class:`~sb3_skewfit.vae.ConvVAE`)
