@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import os
 import types
-from typing import Any
+from typing import Any, Protocol, cast
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -19,6 +19,22 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sb3_skewfit.rendering import CameraSpec  # noqa: E402
+
+
+class _FetchEnv(Protocol):
+    """What the adapters use of a gymnasium-robotics ``MujocoFetchEnv`` (``env.unwrapped``)."""
+
+    model: mujoco.MjModel
+    goal: np.ndarray
+    np_random: np.random.Generator
+
+    def _sample_goal(self) -> np.ndarray: ...
+
+    def _is_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> Any: ...
+
+
+def _fetch_env(env: gym.Env) -> _FetchEnv:
+    return cast(_FetchEnv, env.unwrapped)
 
 
 class FetchGoalAdapter:
@@ -35,7 +51,12 @@ class FetchGoalAdapter:
 
     def __init__(self, object_joint: str = "object0:joint", camera: CameraSpec = None) -> None:
         self.object_joint = object_joint
-        self.default_camera = camera or {"lookat": (1.3, 0.75, 0.42), "distance": 0.72, "azimuth": 150.0, "elevation": -45.0}
+        self.default_camera: CameraSpec = camera or {
+            "lookat": (1.3, 0.75, 0.42),
+            "distance": 0.72,
+            "azimuth": 150.0,
+            "elevation": -45.0,
+        }
         self._addr: tuple[int, int] | None = None
 
     def _object_addr(self, model: mujoco.MjModel) -> tuple[int, int]:
@@ -52,16 +73,16 @@ class FetchGoalAdapter:
         data.qvel[qvel : qvel + 6] = 0.0
 
     def goal_from_env(self, env: gym.Env) -> np.ndarray:
-        return np.array(env.unwrapped.goal, dtype=np.float64)
+        return np.array(_fetch_env(env).goal, dtype=np.float64)
 
     def set_env_goal(self, env: gym.Env, goal_state: np.ndarray) -> None:
         goal = np.asarray(goal_state, dtype=np.float64)
         if goal.shape != (3,) or not np.all(np.isfinite(goal)):
             raise ValueError(f"Fetch goal must be 3 finite floats (object x, y, z), got {goal.tolist()}")
-        env.unwrapped.goal = goal.copy()
+        _fetch_env(env).goal = goal.copy()
 
     def sample_goal(self, env: gym.Env, rng: np.random.Generator) -> np.ndarray:
-        inner = env.unwrapped
+        inner = _fetch_env(env)
         saved = inner.np_random
         inner.np_random = rng  # Fetch's own goal sampler draws from the env generator
         try:
@@ -74,7 +95,7 @@ class FetchGoalAdapter:
 
     def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
         distance = float(np.linalg.norm(np.asarray(achieved) - np.asarray(desired)))
-        return {self.distance_metric: distance, "is_success": float(env.unwrapped._is_success(achieved, desired))}
+        return {self.distance_metric: distance, "is_success": float(_fetch_env(env)._is_success(achieved, desired))}
 
 
 class FetchReachGoalAdapter(FetchGoalAdapter):
@@ -185,7 +206,7 @@ _FETCH_CLASSES: dict[str, type] = {}
 def _hide_mocap_geoms(env: gym.Env) -> gym.Env:
     # Fetch draws its mocap target as 1 m long green cross-hair boxes: a debugging aid that would
     # cut across every frame. Make them transparent (they never collide).
-    model = env.unwrapped.model
+    model = _fetch_env(env).model
     for geom in range(model.ngeom):
         if model.body_mocapid[model.geom_bodyid[geom]] >= 0:
             model.geom_rgba[geom, 3] = 0.0

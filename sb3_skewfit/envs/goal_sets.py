@@ -142,7 +142,7 @@ def goal_set_metadata(env: gym.Env, n_goals: int, seed: int) -> dict[str, Any]:
         "env": f"{type(inner).__module__}.{type(inner).__qualname__}",
         "adapter": type(wrapper.adapter).__qualname__,
         "settings": settings,
-        "scene": dataclasses.asdict(scene) if dataclasses.is_dataclass(scene) else None,
+        "scene": dataclasses.asdict(scene) if dataclasses.is_dataclass(scene) and not isinstance(scene, type) else None,
         "model": _model_digest(inner.model),
         "camera": repr(wrapper.camera),
         "image_size": wrapper.image_size,

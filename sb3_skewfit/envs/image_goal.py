@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Protocol, cast, runtime_checkable
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -73,8 +73,9 @@ def default_goal_adapter(env: gym.Env) -> GoalAdapter:
     :raises TypeError: for any other environment (pass ``adapter=`` explicitly)
     """
     inner = env.unwrapped
-    if callable(getattr(inner, "goal_adapter", None)):
-        return inner.goal_adapter()
+    goal_adapter = getattr(inner, "goal_adapter", None)
+    if callable(goal_adapter):
+        return cast(GoalAdapter, goal_adapter())
     if type(inner).__module__.startswith("gymnasium_robotics.envs.fetch") or "Fetch" in type(inner).__name__:
         if not getattr(inner, "has_object", False):
             return FetchReachGoalAdapter()
@@ -88,6 +89,13 @@ def default_goal_adapter(env: gym.Env) -> GoalAdapter:
 # ---------------------------------------------------------------------------------------------
 # The image goal wrapper
 # ---------------------------------------------------------------------------------------------
+class _MujocoEnv(Protocol):
+    """A MuJoCo env as :class:`ImageGoalWrapper` sees it (``env.unwrapped``)."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+
+
 class ImageGoalWrapper(gym.Wrapper):
     """Image observations and image goals for any MuJoCo goal env exposing ``model`` and ``data``.
 
@@ -141,9 +149,8 @@ class ImageGoalWrapper(gym.Wrapper):
     ) -> None:
         super().__init__(env)
         inner = env.unwrapped
-        if not isinstance(getattr(inner, "model", None), mujoco.MjModel) or not isinstance(
-            getattr(inner, "data", None), mujoco.MjData
-        ):
+        model = getattr(inner, "model", None)
+        if not isinstance(model, mujoco.MjModel) or not isinstance(getattr(inner, "data", None), mujoco.MjData):
             raise TypeError(f"ImageGoalWrapper needs a MuJoCo env exposing .model and .data; {type(inner).__name__} does not")
         if isinstance(image_size, bool) or not isinstance(image_size, (int, np.integer)) or not 8 <= image_size <= 1024:
             raise ValueError(f"image_size must be an integer in [8, 1024] (the paper's ConvVAE needs 48), got {image_size!r}")
@@ -154,8 +161,8 @@ class ImageGoalWrapper(gym.Wrapper):
         self.adapter = adapter if adapter is not None else default_goal_adapter(env)
         self.camera = camera if camera is not None else self.adapter.default_camera
         self.image_size = int(image_size)
-        make_camera(inner.model, self.camera)  # fail now, not in a worker, for unknown cameras
-        self.renderer = OffscreenRenderer(inner.model, self.image_size, self.image_size, self.camera, hide_sites=hide_sites)
+        make_camera(model, self.camera)  # fail now, not in a worker, for unknown cameras
+        self.renderer = OffscreenRenderer(model, self.image_size, self.image_size, self.camera, hide_sites=hide_sites)
         image_space = spaces.Box(0, 255, shape=(self.image_size, self.image_size, 3), dtype=np.uint8)
         self.observation_space = spaces.Dict(
             {"observation": image_space, "achieved_goal": image_space, "desired_goal": image_space}
@@ -173,8 +180,9 @@ class ImageGoalWrapper(gym.Wrapper):
         self.goal_index: int | None = None
         self._last_image: np.ndarray | None = None
 
+    # gymnasium's own Wrapper already turns the writable Env.render_mode into a read-only property.
     @property
-    def render_mode(self) -> str:
+    def render_mode(self) -> str:  # type: ignore[override]
         """Always ``"rgb_array"``: :meth:`render` returns the current frame."""
         return "rgb_array"
 
@@ -182,12 +190,12 @@ class ImageGoalWrapper(gym.Wrapper):
     @property
     def sim_model(self) -> mujoco.MjModel:
         """The wrapped env's ``MjModel``."""
-        return self.env.unwrapped.model
+        return cast(_MujocoEnv, self.env.unwrapped).model
 
     @property
     def sim_data(self) -> mujoco.MjData:
         """The wrapped env's ``MjData``."""
-        return self.env.unwrapped.data
+        return cast(_MujocoEnv, self.env.unwrapped).data
 
     def render_frame(self) -> np.ndarray:
         """:return: the current scene as an ``(image_size, image_size, 3)`` uint8 frame"""
@@ -223,7 +231,7 @@ class ImageGoalWrapper(gym.Wrapper):
         expected = (self.image_size, self.image_size, 3)
         if goal_set.images.shape[1:] != expected:
             raise ValueError(f"Goal set images have shape {goal_set.images.shape[1:]}, this wrapper renders {expected}")
-        goal_space = self.env.observation_space["desired_goal"]
+        goal_space = cast(spaces.Dict, self.env.observation_space)["desired_goal"]  # checked in __init__
         if goal_set.states.shape[1:] != goal_space.shape:
             raise ValueError(f"Goal set states have shape {goal_set.states.shape[1:]}, the env's goals {goal_space.shape}")
         self.goal_set = goal_set
@@ -268,7 +276,7 @@ class ImageGoalWrapper(gym.Wrapper):
             self.goal_index = self._next_goal_index()
             goal_state = self.goal_set.states[self.goal_index]
             self.adapter.set_env_goal(self.env, goal_state)
-            space = self.env.observation_space["desired_goal"]
+            space = cast(spaces.Dict, self.env.observation_space)["desired_goal"]
             obs["desired_goal"] = np.asarray(goal_state, dtype=space.dtype).copy()
             info = {**info, **self.adapter.metrics(self.env, obs["achieved_goal"], obs["desired_goal"])}
             self.goal_image = self.goal_set.images[self.goal_index].copy()
@@ -343,10 +351,11 @@ def _make_base_env(base: str, kwargs: dict[str, Any]) -> gym.Env:
     from gymnasium.envs.registration import load_env_creator
 
     if ":" in base:
-        return load_env_creator(base)(**kwargs)
+        return cast(gym.Env, load_env_creator(base)(**kwargs))
     spec = gym.spec(base)
+    assert spec.entry_point is not None, f"{base} has no entry point"
     creator = spec.entry_point if callable(spec.entry_point) else load_env_creator(spec.entry_point)
-    return creator(**{**spec.kwargs, **kwargs})
+    return cast(gym.Env, creator(**{**spec.kwargs, **kwargs}))
 
 
 def make_image_goal_env(

@@ -11,6 +11,9 @@ and take many points at once.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import cast
+
 import numpy as np
 
 __all__ = [
@@ -92,9 +95,10 @@ def _point_pair(a, a_name: str, b, b_name: str) -> tuple[np.ndarray, np.ndarray]
     """Two point arrays broadcast against each other (e.g. positions and their targets)."""
     a, b = _as_points(a, a_name), _as_points(b, b_name)
     try:
-        return np.broadcast_arrays(a, b)
+        a, b = np.broadcast_arrays(a, b)
     except ValueError:
         raise ValueError(f"{a_name} and {b_name} must have broadcastable shapes, got {a.shape} and {b.shape}") from None
+    return a, b
 
 
 # --------------------------------------------------------------------------------------------
@@ -180,7 +184,12 @@ def serpentine_walls(half_thickness: float = 0.25, gap: float = 4.0) -> np.ndarr
 
 #: Named wall maps (``FourRoomsEnv(walls="serpentine")``, ``--env-kwargs walls:serpentine``); each
 #: leaves the default start (-8.5, -8.5) free and every free point reachable.
-WALL_MAPS = {"four_rooms": four_rooms_walls, "u_shape": u_shape_walls, "serpentine": serpentine_walls, "open": lambda: np.zeros((0, 4))}
+WALL_MAPS: dict[str, Callable[[], np.ndarray]] = {
+    "four_rooms": four_rooms_walls,
+    "u_shape": u_shape_walls,
+    "serpentine": serpentine_walls,
+    "open": lambda: np.zeros((0, 4)),
+}
 
 
 def named_walls(name: str) -> np.ndarray:
@@ -197,7 +206,7 @@ def _in_wall(pts: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """:func:`in_wall` for validated float64 ``(M, 2)`` points; all walls at once."""
     x, y = pts[:, 0, None], pts[:, 1, None]
     inside = (x > boxes[:, 0]) & (x < boxes[:, 2]) & (y > boxes[:, 1]) & (y < boxes[:, 3])
-    return inside.any(axis=1)
+    return cast(np.ndarray, inside.any(axis=1))  # (M, W) -> (M,); numpy types it as a scalar or an array
 
 
 def in_wall(points, walls) -> np.ndarray:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -49,7 +49,7 @@ class TabletopGoalEnv(gym.Env):
         (:meth:`settle_goal`), as the presampled goal sets are
     """
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
     default_scene: ClassVar[SceneSpec]
     #: Task-specific default of ``success_threshold`` and name of the paper's metric.
     default_success_threshold: ClassVar[float]
@@ -57,6 +57,16 @@ class TabletopGoalEnv(gym.Env):
     #: Which world axes (0 x, 1 y, 2 z) the action moves the hand along.
     controlled_axes: ClassVar[tuple[int, ...]]
     default_action_scale: ClassVar[float] = 0.02
+
+    action_space: spaces.Box
+    #: Set by :meth:`_setup_task`: the box of the goal vectors, of the observation vectors and the
+    #: App. D goal boxes the env's own goals are drawn from.
+    state_low: np.ndarray
+    state_high: np.ndarray
+    obs_low: np.ndarray
+    obs_high: np.ndarray
+    goal_low: np.ndarray
+    goal_high: np.ndarray
 
     def __init__(
         self,
@@ -88,9 +98,9 @@ class TabletopGoalEnv(gym.Env):
             self.default_success_threshold if success_threshold is None else success_threshold
         )
         self.render_mode = render_mode
-        self.render_size = tuple(render_size)
+        self.render_size = cast("tuple[int, int]", tuple(render_size))
         self.settle_goals = bool(settle_goals)
-        self._viewer = None
+        self._viewer: OffscreenRenderer | None = None
 
         m = self.model
         self._hand_body = self._id(mujoco.mjtObj.mjOBJ_BODY, "hand")
@@ -190,7 +200,7 @@ class TabletopGoalEnv(gym.Env):
         """Current 3D hand position (a copy)."""
         return self.data.qpos[self._hand_qpos : self._hand_qpos + 3].copy()
 
-    def _write_hand(self, data: mujoco.MjData, pos: Sequence[float]) -> None:
+    def _write_hand(self, data: mujoco.MjData, pos: np.ndarray | Sequence[float]) -> None:
         q, v = self._hand_qpos, self._hand_qvel
         data.qpos[q : q + 3] = pos
         data.qpos[q + 3 : q + 7] = (1.0, 0.0, 0.0, 0.0)
@@ -199,7 +209,7 @@ class TabletopGoalEnv(gym.Env):
         data.mocap_quat[self._target_mocap] = (1.0, 0.0, 0.0, 0.0)
         self._update_arm(data, pos)
 
-    def _update_arm(self, data: mujoco.MjData, hand: Sequence[float]) -> None:
+    def _update_arm(self, data: mujoco.MjData, hand: np.ndarray | Sequence[float]) -> None:
         spec = self.scene
         wrist = (float(hand[0]), float(hand[1]), float(hand[2]) + spec.wrist_length)
         elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths, spec.arm_bend)
@@ -317,7 +327,7 @@ class TabletopGoalEnv(gym.Env):
             "desired_goal": self.goal.astype(np.float32),
         }
 
-    def _keep_state_on_reset(self, seed: int | None, options: dict[str, Any] | None) -> bool:
+    def _keep_state_on_reset(self, seed: int | None, options: dict[str, Any]) -> bool:
         return False
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -387,26 +397,31 @@ class SceneGoalAdapter:
     default_camera: CameraSpec = "main"
 
     def __init__(self, env: gym.Env) -> None:
-        self.scene_env = env.unwrapped
+        self.scene_env = _scene_env(env)
 
     def write_goal(self, model: mujoco.MjModel, data: mujoco.MjData, goal_state: np.ndarray) -> None:
         self.scene_env.write_state(data, np.asarray(goal_state, dtype=np.float64))
 
     def goal_from_env(self, env: gym.Env) -> np.ndarray:
-        return env.unwrapped.goal.copy()
+        return _scene_env(env).goal.copy()
 
     def set_env_goal(self, env: gym.Env, goal_state: np.ndarray) -> None:
-        env.unwrapped.set_goal(goal_state)
+        _scene_env(env).set_goal(goal_state)
 
     def sample_goal(self, env: gym.Env, rng: np.random.Generator) -> np.ndarray:
-        return env.unwrapped.sample_goal(rng)
+        return _scene_env(env).sample_goal(rng)
 
     def correct_goal(self, env: gym.Env, goal_state: np.ndarray) -> np.ndarray:
         # E.g. pickup: simulate the grasp / let the cube settle, store what the simulator holds.
-        return env.unwrapped.settle_goal(goal_state)
+        return _scene_env(env).settle_goal(goal_state)
 
     def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
-        scene = env.unwrapped
+        scene = _scene_env(env)
         info = {key: float(value) for key, value in scene.goal_metrics(achieved, desired).items()}
         info["is_success"] = float(info[scene.metric_name] < scene.success_threshold)
         return info
+
+
+def _scene_env(env: gym.Env) -> TabletopGoalEnv:
+    """The tabletop env under ``env``'s wrappers (the adapter is only given such envs)."""
+    return cast(TabletopGoalEnv, env.unwrapped)
