@@ -67,7 +67,7 @@ def worker(kind: str, env_id: str, size: int, real_steps: int, seed: int) -> dic
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import sb3_skewfit.envs  # noqa: F401
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import SkewFitReplayBuffer
 
     venv = DummyVecEnv([lambda: gym.make(env_id)])
     venv.seed(seed)

@@ -1,9 +1,9 @@
-"""Refresh time of a latent frame buffer: SkewFitReplayBuffer.refresh vs the 2019 code's loop.
+"""Refresh time of a latent frame buffer: LatentSkewFitReplayBuffer.refresh vs the 2019 code's loop.
 
 A refresh after a VAE update re-encodes every stored frame (observation, next observation, goal)
 and recomputes log q(s') of every stored next frame with the App. C.1 estimate (IWAE, N latents).
 
-- ours: ``SkewFitReplayBuffer(latent=True).refresh(vae)`` (each distinct frame encoded once, the
+- ours: ``LatentSkewFitReplayBuffer.refresh(vae)`` (each distinct frame encoded once, the
   N latents of a chunk decoded in one call, the last deconvolution run as its sub-pixel
   convolution), with ``log_prob_precision="float32"`` and with ``"bfloat16"`` (the ``auto``
   setting of the zoo configs on CPUs with AMX / AVX-512 BF16 and on CUDA);
@@ -57,14 +57,14 @@ def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int
                 precision: str = "float32"):
     from gymnasium import spaces
 
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer
 
     rng = np.random.default_rng(seed)
     latent = spaces.Box(-np.inf, np.inf, shape=(latent_dim,), dtype=np.float32)
     obs_space = spaces.Dict({"observation": latent, "achieved_goal": latent, "desired_goal": latent})
     act_space = spaces.Box(-1, 1, shape=(3,), dtype=np.float32)
-    buffer = SkewFitReplayBuffer(
-        n_frames, obs_space, act_space, env=None, device="cpu", latent=True, frame_shape=base.shape[1:],
+    buffer = LatentSkewFitReplayBuffer(
+        n_frames, obs_space, act_space, env=None, device="cpu", frame_shape=base.shape[1:],
         alpha=-1.0, n_importance_samples=n_samples, log_prob_precision=precision, episode_frames_capacity=2 * (n_frames // EP_LEN) + 4,
     )
 

@@ -44,7 +44,7 @@ def bench_refresh(n_states: int) -> dict[str, float]:
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import SkewFitReplayBuffer
     from sb3_skewfit.vae import MlpVAE
 
     venv = make_vec_env("SkewFit/FourRooms-v0", n_envs=1)

@@ -122,7 +122,7 @@ def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int 
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401
-    from sb3_skewfit import SkewFitReplayBuffer, VAETrainingCallback
+    from sb3_skewfit import LatentSkewFitReplayBuffer, VAETrainingCallback
     from sb3_skewfit.latent import LatentGoalVecEnv
 
     th.set_num_threads(1)
@@ -132,8 +132,8 @@ def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int 
     model = SAC(
         "MultiInputPolicy", env, learning_rate=1e-3, tau=0.001, gamma=0.99, batch_size=128, gradient_steps=1,
         buffer_size=20_000, learning_starts=1000, seed=seed, device="cpu", policy_kwargs=dict(net_arch=[400, 300]),
-        replay_buffer_class=SkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(latent=True, alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3,
                                   skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision="auto",
                                   n_importance_samples=n_importance_samples),
     )

@@ -4,12 +4,12 @@ Both runs: SAC on SkewFit/VisualDoor-v0 through a :class:`~sb3_skewfit.latent.La
 (ConvVAE latent 16, beta 20), the same networks and SAC settings (the ``#cpu`` profile: [400, 300],
 batch 128, 1 gradient step per step), the same ``--steps`` and ``--learning-starts``.
 
-- Skew-Fit: exploration goals from p_skewed, ``SkewFitReplayBuffer(latent=True, alpha=-0.5)``
+- Skew-Fit: exploration goals from p_skewed, ``LatentSkewFitReplayBuffer(alpha=-0.5)``
   with 20/30/50 rollout/future/skewed goals, and a ``VAETrainingCallback`` with the ``#cpu``
   schedule (MLE 100 batches every 500 steps for 1K steps, then Skew-Fit 50 batches every 500 steps;
   VAE batch 32, N = 4), starting at ``learning_starts``;
 - SAC + HER: the same wrapper with a frozen VAE and ``source="env"`` (the env's goal images),
-  ``SkewFitReplayBuffer(latent=True)`` with skewed and prior fractions 0 (20% rollout, 80% future:
+  ``LatentSkewFitReplayBuffer`` with skewed and prior fractions 0 (20% rollout, 80% future:
   HerReplayBuffer's n_sampled_goal = 4 mix; HerReplayBuffer itself would call the image env's
   ``compute_reward`` on latents) and no callback.
 
@@ -37,7 +37,7 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
     from sb3_skewfit.latent import LatentGoalVecEnv
 
@@ -50,8 +50,8 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
     else:
         fractions = dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, alpha=0.0)
     model = SAC(
-        "MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(latent=True, prior_goal_fraction=0.0, n_importance_samples=4,
+        "MultiInputPolicy", env, replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(prior_goal_fraction=0.0, n_importance_samples=4,
                                   log_prob_precision="auto", **fractions),
         buffer_size=max(steps, 1000), batch_size=128, gradient_steps=1, learning_starts=learning_starts,
         learning_rate=1e-3, tau=0.001, policy_kwargs=dict(net_arch=[400, 300]), seed=seed, device="cpu",

@@ -3,7 +3,8 @@
 The Skew-Fit idea lives in three places:
 
 - :mod:`sb3_skewfit.skew`: log densities -> skew weights q(s)^alpha (Eq. 3), ESS, the SIR sampler.
-- :class:`sb3_skewfit.buffer.SkewFitReplayBuffer`: goal relabelling with p_skewed samples.
+- :class:`sb3_skewfit.buffers.SkewFitReplayBuffer`: goal relabelling with p_skewed samples
+  (:class:`~sb3_skewfit.buffers.LatentSkewFitReplayBuffer` over VAE latents, from pixels).
 - :class:`sb3_skewfit.callbacks.VAETrainingCallback`: trains the density model on skewed samples
   and refreshes the buffer's log densities.
 """
@@ -23,7 +24,8 @@ import sb3_skewfit.envs  # noqa: E402,F401
 # Public names, imported on first use so that registering the envs (``import sb3_skewfit.envs``,
 # e.g. in SubprocVecEnv workers) does not import torch and SB3.
 _EXPORTS = {
-    "SkewFitReplayBuffer": "sb3_skewfit.buffer",
+    "SkewFitReplayBuffer": "sb3_skewfit.buffers",
+    "LatentSkewFitReplayBuffer": "sb3_skewfit.buffers",
     "VAETrainingCallback": "sb3_skewfit.callbacks",
     "ExplorationGoalVecEnv": "sb3_skewfit.exploration",
     "LatentGoalVecEnv": "sb3_skewfit.latent",

@@ -28,7 +28,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Image
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
 from sb3_skewfit.exploration import ExplorationGoalVecEnv, check_goal_source
 from sb3_skewfit.latent import LatentGoalVecEnv, find_latent_env
 from sb3_skewfit.skew import SKEW_PHASE_UNIFORM_FRACTION
@@ -272,9 +272,9 @@ class VAETrainingCallback(BaseCallback):
         self.latent_env = find_latent_env(self.training_env)
         if self.latent_env is not None:
             self._use_latent_env_vae(self.latent_env)
-        elif self.buffer.latent:
+        elif isinstance(self.buffer, LatentSkewFitReplayBuffer):
             raise TypeError(
-                "SkewFitReplayBuffer(latent=True) needs the training env wrapped in sb3_skewfit.latent.LatentGoalVecEnv"
+                "LatentSkewFitReplayBuffer needs the training env wrapped in sb3_skewfit.latent.LatentGoalVecEnv"
             )
         elif self.load_path is not None:
             self.load(self.load_path)
@@ -282,7 +282,7 @@ class VAETrainingCallback(BaseCallback):
         elif self.vae is None:
             self.vae = build_density_model(self.buffer.density_space, self.model_class, **self.vae_kwargs)
         assert self.vae is not None
-        what = "stored frames" if self.buffer.latent else "achieved_goal"
+        what = "stored frames" if isinstance(self.buffer, LatentSkewFitReplayBuffer) else "achieved_goal"
         check_input_shape(self.vae, self.buffer.density_space.shape, what=what)
         self.vae.to(self.device)
         if self.optimizer is None:
@@ -312,9 +312,9 @@ class VAETrainingCallback(BaseCallback):
 
     def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
         """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
-        if not self.buffer.latent:
+        if not isinstance(self.buffer, LatentSkewFitReplayBuffer):
             raise TypeError(
-                "a LatentGoalVecEnv needs replay_buffer_kwargs latent=True (the buffer must store its frames and latents)"
+                "a LatentGoalVecEnv needs replay_buffer_class=LatentSkewFitReplayBuffer (the buffer must store its frames and latents)"
             )
         if self.model_class not in (None, "conv"):
             raise ValueError(f"model_class must be 'conv' (or unset) with a LatentGoalVecEnv, got {self.model_class!r}")
@@ -447,7 +447,8 @@ class VAETrainingCallback(BaseCallback):
         record.update({"vae/train_time_s": train_time, "vae/refresh_time_s": refresh_time, "vae/n_trainings": self.n_trainings})
         record["vae/skewed_training"] = float(skewed)
         record.update({f"skew/{k}": v for k, v in stats.items()})
-        record.update({f"latent/{k}": v for k, v in self.buffer.latent_diagnostics().items()})
+        if isinstance(self.buffer, LatentSkewFitReplayBuffer):
+            record.update({f"latent/{k}": v for k, v in self.buffer.latent_diagnostics().items()})
         record.update(self._goal_entropies())
         for k, v in record.items():
             self.logger.record(k, v)
@@ -485,7 +486,7 @@ class VAETrainingCallback(BaseCallback):
 
     def _goal_entropies(self) -> dict[str, float]:
         """Grid entropies of the goal distributions, where the env defines ``coverage_entropy``."""
-        if self.entropy_samples <= 0 or self.buffer.latent:
+        if self.entropy_samples <= 0 or isinstance(self.buffer, LatentSkewFitReplayBuffer):
             return {}
         try:
             if not self.training_env.has_attr("coverage_entropy"):

@@ -144,16 +144,17 @@ def _make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, 
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
     import sb3_skewfit
-    import sb3_skewfit.buffer
+    import sb3_skewfit.buffers
     import sb3_skewfit.callbacks
     import sb3_skewfit.policies  # noqa: F401  (policy_kwargs strings name its extractor)
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
     from sb3_skewfit.callbacks import VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
     from sb3_skewfit.evaluation import GoalEvalCallback
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
     exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
+    exp_manager_module.LatentSkewFitReplayBuffer = LatentSkewFitReplayBuffer
     exp_manager_module.sb3_skewfit = sb3_skewfit
 
     class SkewFitExperimentManager(ExperimentManager):

@@ -4,7 +4,7 @@
 from p_skewed over the replay buffer (Skew-Fit) or from the generative model q_phi^G (RIG), and
 recomputes the rewards, and ``info["is_success"]``, against it (the env's own verdict on its own
 goal is kept as ``info["env_goal_is_success"]``). It needs a goal sampler (the
-:class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`), attached by the
+:class:`~sb3_skewfit.buffers.SkewFitReplayBuffer`), attached by the
 :class:`~sb3_skewfit.callbacks.VAETrainingCallback` at the start of training; until then, and
 always in evaluation envs (no sampler attached), the env's own goals pass through unchanged.
 """

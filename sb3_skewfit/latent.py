@@ -10,8 +10,8 @@ Per step, every frame that needs a latent (the new frames of all envs, the termi
 envs whose episode ended and, where the env's own goal is kept, the new goal frames) goes through
 the encoder in one batched call. The frames travel to the replay buffer through ``info["frames"]``
 (``obs``: frame of s_t, ``next``: frame of s_{t+1}, the terminal frame at an episode end,
-``goal``: the episode's goal frame), so a :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer` built
-with ``latent=True`` stores them once and re-encodes them after each VAE update.
+``goal``: the episode's goal frame), so a :class:`~sb3_skewfit.buffers.LatentSkewFitReplayBuffer`
+stores them once and re-encodes them after each VAE update.
 
 Goals (the exploration-goal logic of :class:`~sb3_skewfit.exploration.ExplorationGoalVecEnv`): at
 every episode start, with a goal sampler attached (the buffer, by the
@@ -68,7 +68,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
     :param beta: KL weight of the beta-VAE (Table 3: 20 pusher and door, 30 pickup, with the 2019 code's
         per-pixel mean loss; 1 here, see :class:`~sb3_skewfit.vae.ConvVAE`)
     :param source: exploration goals, ``"skewed"``, ``"prior"`` or ``"env"`` (see the module text)
-    :param sampler: the goal sampler (a latent :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`);
+    :param sampler: the goal sampler (a :class:`~sb3_skewfit.buffers.LatentSkewFitReplayBuffer`);
         usually attached later by the VAE training callback
     :param vae: a VAE to use instead of building one (its ``latent_dim`` must match)
     :param vae_kwargs: more keyword arguments of :class:`~sb3_skewfit.vae.ConvVAE`

@@ -6,7 +6,7 @@ from stable_baselines3 import SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.buffers import SkewFitReplayBuffer
 from sb3_skewfit.skew import skew_weights
 
 

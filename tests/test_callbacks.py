@@ -5,7 +5,7 @@ from stable_baselines3 import SAC, HerReplayBuffer
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
-from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.buffers import SkewFitReplayBuffer
 from sb3_skewfit.callbacks import SCHEDULES, VAETrainingCallback, resolve_schedule
 from sb3_skewfit.envs.four_rooms import FourRoomsEnv
 from sb3_skewfit.exploration import ExplorationGoalVecEnv

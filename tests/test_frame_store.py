@@ -11,8 +11,7 @@ from stable_baselines3 import SAC, HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 from stable_baselines3.common.vec_env import DummyVecEnv
 
-from sb3_skewfit.buffer import SkewFitReplayBuffer, select_frame_keys
-from sb3_skewfit.frame_store import FrameStore, default_episode_frames_capacity
+from sb3_skewfit.buffers import FrameStore, SkewFitReplayBuffer, default_episode_frames_capacity, select_frame_keys
 
 
 class TinyImageGoalEnv(gym.Env):
@@ -445,20 +444,6 @@ def test_sac_save_and_load_replay_buffer(tmp_path):
     loaded.learn(10, reset_num_timesteps=False)
 
 
-def test_buffers_pickled_without_a_frame_store_still_load():
-    venv = make_venv(1)
-    old = make_buffers(venv, size=30, her=False, frame_keys=None)
-    fill([old], venv, 20)
-    state = old.__getstate__()
-    for name in ("frame_keys", "frames", "n_episodes_lost"):
-        del state[name]
-    new = SkewFitReplayBuffer.__new__(SkewFitReplayBuffer)
-    new.__setstate__(state)
-    new.set_env(venv)
-    fill([new], venv, 15, seed=4)
-    assert new.frames is None and new.sample(8).rewards.shape == (8, 1)
-
-
 def test_episode_longer_than_the_ring_is_dropped():
     venv = make_venv(1, min_len=7, max_len=7)
     with pytest.warns(UserWarning, match="episode_frames_capacity"):
@@ -475,7 +460,7 @@ def test_subproc_image_env_without_time_limit_keeps_its_workers():
     from stable_baselines3.common.envs import BitFlippingEnv
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from sb3_skewfit.buffer import SkewFitReplayBuffer
+    from sb3_skewfit.buffers import SkewFitReplayBuffer
 
     venv = SubprocVecEnv([lambda: BitFlippingEnv(n_bits=4, image_obs_space=True, max_steps=5)] * 2, start_method="spawn")
     try:

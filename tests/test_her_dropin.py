@@ -22,7 +22,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import SubprocVecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
-from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.buffers import SkewFitReplayBuffer
 
 KEYS = ("observation", "desired_goal", "achieved_goal")
 

@@ -9,7 +9,7 @@ from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
-from sb3_skewfit.buffer import SkewFitReplayBuffer
+from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
 from sb3_skewfit.callbacks import VAETrainingCallback, build_density_model
 from sb3_skewfit.evaluation import GoalEvalCallback
 from sb3_skewfit.latent import LatentGoalVecEnv, latent_distance_reward
@@ -31,8 +31,8 @@ def make_latent_env(n_envs=2, latent_dim=4, source="skewed", env_kwargs=None, se
 
 
 def make_buffer(venv, size=1000, **kwargs):
-    return SkewFitReplayBuffer(
-        size, venv.observation_space, venv.action_space, env=venv, n_envs=venv.num_envs, latent=True, **kwargs
+    return LatentSkewFitReplayBuffer(
+        size, venv.observation_space, venv.action_space, env=venv, n_envs=venv.num_envs, **kwargs
     )
 
 
@@ -267,8 +267,8 @@ def test_first_episode_gets_an_exploration_goal(source):
     """learn() resets before the callback attaches the buffer: the first episode's goal is still
     an exploration goal (the prior while the buffer is empty), not the env's goal image."""
     venv = make_latent_env(n_envs=2, latent_dim=4, source=source)
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
                 learning_starts=1000, buffer_size=500, policy_kwargs=dict(net_arch=[8]), seed=0)
     env_goal_images = np.stack(venv.venv.get_attr("goal_image"))
     model.learn(10, callback=tiny_callback())
@@ -300,8 +300,8 @@ def test_latent_mode_under_subproc_and_vecnormalize(wrapping):
     n_envs = env.num_envs
     callback = VAETrainingCallback(schedule=[{"until": None, "every": 100, "batches": 2}], batch_size=16,
                                    start_step=EP_LEN * n_envs, model_class="conv")
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+    model = SAC("MultiInputPolicy", env, replay_buffer_class=LatentSkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
                 learning_starts=EP_LEN * n_envs + 20, batch_size=32, buffer_size=2000,
                 policy_kwargs=dict(net_arch=[16, 16]), seed=0)
     try:
@@ -337,8 +337,8 @@ def test_best_model_by_true_metric_with_its_vae(tmp_path):
 
     venv = make_latent_env(n_envs=1, latent_dim=4, source="skewed")
     eval_env = make_latent_env(n_envs=1, latent_dim=4, env_kwargs=dict(eval_goals=True, n_eval_goals=3), seed=1)
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
+                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
                 learning_starts=150, batch_size=32, buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]), seed=0)
     evaluation = GoalEvalCallback(eval_env, eval_freq=100, n_eval_episodes=2, log_path=str(tmp_path),
                                   best_model_save_path=str(tmp_path), verbose=0)
@@ -371,8 +371,8 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
     model = algo(
         "MultiInputPolicy",
         venv,
-        replay_buffer_class=SkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(latent=True, alpha=-0.5, n_importance_samples=2),
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
         learning_starts=150,
         batch_size=32,
         buffer_size=2000,
@@ -420,8 +420,8 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
         # The buffer pickles with its frames and latents (save_replay_buffer / load_replay_buffer).
         model.save_replay_buffer(tmp_path / "buffer.pkl")
         resumed_env = make_latent_env(n_envs=1, latent_dim=4, seed=2)
-        resumed = SAC("MultiInputPolicy", resumed_env, replay_buffer_class=SkewFitReplayBuffer,
-                      replay_buffer_kwargs=dict(latent=True, alpha=-0.5), learning_starts=10_000,
+        resumed = SAC("MultiInputPolicy", resumed_env, replay_buffer_class=LatentSkewFitReplayBuffer,
+                      replay_buffer_kwargs=dict(alpha=-0.5), learning_starts=10_000,
                       buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]))
         resumed.load_replay_buffer(tmp_path / "buffer.pkl")
         loaded = resumed.replay_buffer
@@ -444,12 +444,14 @@ def test_bad_inputs_are_clear(tmp_path):
         make_buffer(venv, alpha=0.5)
     with pytest.raises(ValueError, match="needs the env wrapped in sb3_skewfit.latent.LatentGoalVecEnv"):
         raw = make_vec_env(ENV_ID, n_envs=1)
-        SkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=raw, latent=True)
+        LatentSkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=raw)
+    with pytest.raises(TypeError, match="use replay_buffer_class=LatentSkewFitReplayBuffer"):
+        SkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=venv, latent=True)
     with pytest.raises(ValueError, match="model_class 'conv' needs uint8 frames"):
         build_density_model(venv.observation_space["achieved_goal"], "conv")
     # A saved VAE whose latent size differs from the env's LatentGoalVecEnv.
     save_vae(tmp_path / "vae.pt", ConvVAE(latent_dim=8))
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(latent=True),
+    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
                 learning_starts=10, buffer_size=200, policy_kwargs=dict(net_arch=[8]))
     with pytest.raises(ValueError, match=r"has latent_dim 8, beta 1.0, recon_reduction sum but the LatentGoalVecEnv has latent_dim 4"):
         model.learn(1, callback=tiny_callback(load_path=str(tmp_path / "vae.pt")))
@@ -478,7 +480,8 @@ def test_visual_configs_follow_tables_2_and_3(algo):
             kwargs = eval(entry["replay_buffer_kwargs"])
             wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.latent.LatentGoalVecEnv"]
             vae = entry["callback"][0]["sb3_skewfit.callbacks.VAETrainingCallback"]
-            assert kwargs["latent"] and (wrapper["latent_dim"], wrapper["beta"]) == (table["latent_dim"], table["beta"])
+            assert entry["replay_buffer_class"] == "LatentSkewFitReplayBuffer"
+            assert (wrapper["latent_dim"], wrapper["beta"]) == (table["latent_dim"], table["beta"])
             assert entry["eval_env_kwargs"]["eval_goals"] is True and entry["gamma"] == 0.99
             assert entry["policy_kwargs"] == "dict(net_arch=[400, 300])"
             rig = "rig" in variant or variant == "#hazan"
@@ -522,7 +525,7 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
     # The logger prints "eval/" once, then its keys indented.
     assert "|    final_angle_difference" in result.stdout and "|    success_rate" in result.stdout
     config = (run_dir / "SkewFit-VisualDoor-v0" / "config.yml").read_text()
-    assert "alpha=-0.5" in config and "latent=True" in config
+    assert "alpha=-0.5" in config and "LatentSkewFitReplayBuffer" in config
     # enjoy encodes with the VAE saved beside the model.
     result = run_cli(["enjoy", "--algo", "sac", "--env", ENV_ID, "-f", "logs", "--no-render", "-n", "110",
                       "--num-threads", "1"], tmp_path)
@@ -534,7 +537,7 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
     "params, message",
     [
         ("vec_env_wrapper:[{'sb3_skewfit.latent.LatentGoalVecEnv': dict(source='uniform')}]", "exploration goal source"),
-        ("replay_buffer_kwargs:dict(latent=True, alpha=0.5)", "alpha must be a number <= 0"),
+        ("replay_buffer_kwargs:dict(alpha=0.5)", "alpha must be a number <= 0"),
     ],
 )
 def test_cli_bad_config_is_one_line(params, message, tmp_path):

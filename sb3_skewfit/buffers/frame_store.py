@@ -141,15 +141,11 @@ class FrameStore:
             state[name] = getattr(self, name)[:rows]
         for name, _ in self._ENTRY_ARRAYS:
             state[name] = getattr(self, name)[:entries]
-        state["_pickled_rows"], state["_pickled_entries"] = rows, entries
         return state
 
     def __setstate__(self, state: dict) -> None:
-        rows = state.pop("_pickled_rows", None)
-        entries = state.pop("_pickled_entries", None)
+        """Restore the rows a pickle left out, as never written."""
         self.__dict__.update(state)
-        if rows is None:  # pickled whole (before trimming existed)
-            return
         self.next_frames = pad_rows(self.next_frames, self.buffer_size, 0, axis=1)
         for name in ("obs_refs", "next_refs"):
             setattr(self, name, {k: pad_rows(v, self.buffer_size, 0) for k, v in getattr(self, name).items()})
@@ -247,7 +243,7 @@ class FrameStore:
             if np.array_equal(frame, self._frame(ref)):
                 return ref
         i = self.entry_pos
-        if getattr(self, "growable", False) and self._entry_is_live(i) and self.capacity < self.max_capacity:
+        if self.growable and self._entry_is_live(i) and self.capacity < self.max_capacity:
             i = self._grow()
         self._evict(i, lost)
         self.episode_frames[i] = frame

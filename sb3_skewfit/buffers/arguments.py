@@ -1,0 +1,156 @@
+"""Checks of the Skew-Fit replay buffers' arguments: :func:`check_buffer_arguments`."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from sb3_skewfit.buffers.storage import GOAL_ENV_KEYS
+from sb3_skewfit.skew import check_alpha
+from sb3_skewfit.vae import LOG_PROB_PRECISIONS
+
+GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
+PRIOR_GOAL_DISTRIBUTIONS = ("standard", "fitted")
+DENSITY_ESTIMATORS = ("iwae", "elbo")
+
+
+def check_fractions(**fractions: float) -> dict[str, float]:
+    """Validate goal-source fractions: each in [0, 1], summing to 1."""
+    out = {}
+    for name, value in fractions.items():
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number in [0, 1], got {value!r}") from None
+        if math.isnan(v) or not 0.0 <= v <= 1.0:
+            raise ValueError(f"{name} must be in [0, 1], got {value!r}")
+        out[name] = v
+    total = sum(out.values())
+    if abs(total - 1.0) > 1e-6:
+        listing = ", ".join(f"{k}={v:g}" for k, v in out.items())
+        raise ValueError(f"goal fractions must sum to 1, got {listing} (sum {total:g})")
+    return out
+
+
+def _n_sampled_goal(value: int) -> int:
+    if value != 4:
+        raise ValueError(
+            f"SkewFitReplayBuffer sets its goal mix with the goal fractions, not n_sampled_goal={value!r}: "
+            f"for HER's mix pass rollout_goal_fraction=1/({value}+1), future_goal_fraction={value}/"
+            f"({value}+1), skewed_goal_fraction=0, prior_goal_fraction=0"
+        )
+    return value
+
+
+def _max_weight_ratio(value: float | None) -> float | None:
+    if value is not None and not float(value) >= 1.0:
+        raise ValueError(f"max_weight_ratio must be None or >= 1 (1 = uniform), got {value!r}")
+    return None if value is None else float(value)
+
+
+def _hazan_lambda(value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"hazan_lambda must be a number >= 0, got {value!r}") from None
+    if not v >= 0 or not math.isfinite(v):
+        raise ValueError(f"hazan_lambda must be a finite number >= 0 (C.3 tunes 100 ... 0.0001), got {value!r}")
+    return v
+
+
+def _n_importance_samples(value: Any) -> int:
+    if int(value) < 1:
+        raise ValueError(f"n_importance_samples must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+def _refresh_chunk_size(value: Any) -> int:
+    if int(value) < 1:
+        raise ValueError(f"refresh_chunk_size must be >= 1, got {value!r}")
+    return int(value)
+
+
+def _density_estimator(value: Any) -> str:
+    if value not in DENSITY_ESTIMATORS:
+        raise ValueError(f"density_estimator must be 'iwae' or 'elbo', got {value!r}")
+    return value
+
+
+def _stability_samples(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"stability_samples must be an integer >= 0 (0 disables the diagnostic), got {value!r}")
+    return int(value)
+
+
+def _one_of(name: str, choices: tuple[str, ...]) -> Callable[[Any], str]:
+    def check(value: Any) -> str:
+        if value not in choices:
+            raise ValueError(f"{name} must be one of {choices}, got {value!r}")
+        return value
+
+    return check
+
+
+def _goal_observation_space(space: spaces.Space) -> spaces.Dict:
+    if not isinstance(space, spaces.Dict) or "achieved_goal" not in space.spaces:
+        raise ValueError("SkewFitReplayBuffer needs a Dict goal observation space with an 'achieved_goal' key")
+    return space
+
+
+def _latent_observation_space(space: spaces.Space) -> spaces.Dict:
+    ok = isinstance(space, spaces.Dict) and set(GOAL_ENV_KEYS) <= set(space.spaces)
+    if ok:
+        shapes = {space.spaces[k].shape for k in GOAL_ENV_KEYS}
+        ok = len(shapes) == 1 and all(
+            len(space.spaces[k].shape) == 1 and space.spaces[k].dtype == np.float32 for k in GOAL_ENV_KEYS
+        )
+    if not ok:
+        raise ValueError(
+            "LatentSkewFitReplayBuffer needs the latent observation space of a LatentGoalVecEnv "
+            f"(observation, achieved_goal, desired_goal: float32 vectors of one size), got {space}"
+        )
+    return space
+
+
+_CHECKS: dict[str, Callable[[Any], Any]] = {
+    "alpha": check_alpha,
+    "n_sampled_goal": _n_sampled_goal,
+    "max_weight_ratio": _max_weight_ratio,
+    "hazan_lambda": _hazan_lambda,
+    "n_importance_samples": _n_importance_samples,
+    "density_estimator": _density_estimator,
+    "log_prob_precision": _one_of("log_prob_precision", LOG_PROB_PRECISIONS),
+    "refresh_chunk_size": _refresh_chunk_size,
+    "prior_pool_size": int,
+    "stability_samples": _stability_samples,
+    "observation_space": _goal_observation_space,
+    "latent_observation_space": _latent_observation_space,
+    "prior_goal_distribution": _one_of("prior_goal_distribution", PRIOR_GOAL_DISTRIBUTIONS),
+}
+
+
+def check_buffer_arguments(**arguments: Any) -> dict[str, Any]:
+    """Check arguments of the Skew-Fit replay buffers by name, in the order given.
+
+    The goal fractions (``rollout_goal_fraction``, ``future_goal_fraction``, ``skewed_goal_fraction``,
+    ``prior_goal_fraction``) are checked together (:func:`check_fractions`) and returned as one
+    entry, ``goal_fractions``.
+
+    :param arguments: argument name -> value (``latent_observation_space``: the observation space
+        of a latent buffer)
+    :return: the values, normalised (floats, ints)
+    :raises ValueError: for the first argument out of its range
+    """
+    fractions = {f"{s}_goal_fraction" for s in GOAL_SOURCES}
+    checked: dict[str, Any] = {}
+    for name, value in arguments.items():
+        if name in fractions:
+            if "goal_fractions" not in checked:
+                checked["goal_fractions"] = check_fractions(**{k: v for k, v in arguments.items() if k in fractions})
+            continue
+        checked[name] = _CHECKS[name](value)
+    return checked

@@ -1,0 +1,450 @@
+"""``SkewFitReplayBuffer``: SB3's HER buffer with Skew-Fit's skewed goal distribution.
+
+On top of SB3's :class:`~stable_baselines3.HerReplayBuffer` (through
+:class:`~sb3_skewfit.buffers.CompactHerReplayBuffer`, which stores image keys once per transition)
+it keeps, for every stored transition, the density model's estimate log q(s') of the state reached
+(the ``next_observations`` achieved goal, as the 2019 code did), and from them p_skewed(s)
+proportional to q(s)^alpha (Eq. 3). It is sampled
+by SIR (:class:`~sb3_skewfit.skew.SIRSampler`); the table is rebuilt only by :meth:`refresh`, which
+the :class:`~sb3_skewfit.callbacks.VAETrainingCallback` calls after each density-model update.
+
+Each sampled transition gets its desired goal from one of four sources (App. C.3, Alg. 2 l. 14-15;
+the defaults are the paper's 20% rollout / 30% future / 50% exploration goal distribution):
+
+- ``rollout``: the goal the episode was collected with (stored, "real" transitions),
+- ``future``: a later achieved goal of the same episode (HER, via ``goal_selection_strategy``),
+- ``skewed``: the achieved goal of a buffer slot drawn from p_skewed over the whole buffer,
+- ``prior``: a sample of the generative model q_phi^G (z ~ N(0, I), decoded).
+
+Rewards of every sampled transition, real and relabelled, are recomputed with the env's
+``compute_reward`` in one vectorised call. With ``skewed_goal_fraction = prior_goal_fraction = 0``
+and ``rollout_goal_fraction = 1 / (n_sampled_goal + 1)`` it draws exactly what HerReplayBuffer
+draws from the same global numpy seed.
+
+``hazan_lambda`` adds lambda * (-log q(s')) to every reward: the entropy-gradient reward of Hazan
+et al. (2019, Sec. 5.2) with the App. C.1 density estimate, the RIG + Hazan et al. baseline of C.3.
+
+From pixels, :class:`~sb3_skewfit.buffers.LatentSkewFitReplayBuffer` is this buffer over the
+latents of a :class:`~sb3_skewfit.latent.LatentGoalVecEnv`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv
+from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
+
+from sb3_skewfit.buffers.arguments import check_buffer_arguments
+from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
+from sb3_skewfit.seeding import make_generator
+from sb3_skewfit.skew import (
+    SIRSampler,
+    count_unusable,
+    effective_sample_size,
+    skew_weights,
+    total_variation,
+    truncate_weights,
+    weight_entropy,
+)
+
+
+class DensityModel(Protocol):
+    """What the buffer needs of a density model (both VAEs of :mod:`sb3_skewfit.vae` are one)."""
+
+    def log_prob(self, x: Any, n_samples: int = 10, estimator: str = "iwae") -> th.Tensor: ...
+
+    def sample(self, n: int, noise: bool = True) -> th.Tensor: ...
+
+
+class SkewFitReplayBuffer(CompactHerReplayBuffer):
+    """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
+
+    Takes every argument of :class:`~sb3_skewfit.buffers.CompactHerReplayBuffer` (HerReplayBuffer's
+    and ``frame_keys``, ``episode_frames_capacity``, ``achieved_goal_is_observation``), plus the ones below. The
+    goal mix is set by the four fractions; ``n_sampled_goal`` must stay at its default 4 (any other
+    value is refused rather than ignored: HER's ``n_sampled_goal=k`` is ``rollout_goal_fraction =
+    1/(k+1), future_goal_fraction = k/(k+1)`` and the other two 0).
+
+    :param alpha: skew exponent, <= 0 (-1 in the paper; 0 is MLE / RIG)
+    :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2)
+    :param future_goal_fraction: fraction relabelled with HER ``goal_selection_strategy`` goals (0.3)
+    :param skewed_goal_fraction: fraction relabelled with achieved goals drawn from p_skewed over
+        the whole buffer (0.5: the exploration goal distribution of Skew-Fit, Alg. 2 l. 15)
+    :param prior_goal_fraction: fraction relabelled with samples of the generative model (RIG's
+        exploration goal distribution, Alg. 2 l. 14); 0 by default
+    :param n_importance_samples: N of the App. C.1 density estimate used by :meth:`refresh`
+    :param density_estimator: ``"iwae"`` (App. C.1) or ``"elbo"`` (the 2019 code's mean of log-weights)
+    :param log_prob_precision: decoder dtype of the density estimate, passed to the model's
+        ``log_prob(precision=...)``: ``"float32"`` (default), ``"bfloat16"``, or ``"auto"``
+        (bfloat16 where the device runs it natively; :func:`~sb3_skewfit.vae.resolve_precision`).
+        bfloat16 is faster on CPUs with AMX / AVX-512 BF16, at a per-state error far below the
+        Monte-Carlo noise of the N-sample estimate
+    :param refresh_chunk_size: states per density-model call in :meth:`refresh`
+    :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
+    :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
+        clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
+        (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
+    :param stability_samples: at each skewed refresh, this many random slots get a second,
+        independent estimate of log q; ``refresh_stats`` then holds ``stability_tv``, the total
+        variation between p_skewed restricted to those slots under the two estimates (0: the skew
+        is density, not Monte-Carlo noise; 1: it is noise), and ``log_density_noise``, their mean
+        absolute difference in nats. 0 disables it
+    :param seed: seed of the SIR random generator; None derives one from the state of numpy's
+        global RNG (which SB3 seeds from the model's seed before it builds the buffer) without
+        drawing from it (:func:`~sb3_skewfit.seeding.make_generator`)
+    :param hazan_lambda: weight lambda of the Hazan et al. reward -log q(s') added to every reward
+        (C.3); 0 disables it. Slots stored since the last refresh have no estimate yet and get the
+        mean log density of that refresh
+    """
+
+    # What the density model is fit to (:meth:`density_inputs`), as error messages name it.
+    _density_inputs_name = "achieved_goal"
+
+    def __new__(cls, *args: Any, **kwargs: Any):
+        if "latent" in kwargs:
+            raise TypeError(
+                f"{cls.__name__} takes no 'latent' argument: for a LatentGoalVecEnv use "
+                "replay_buffer_class=LatentSkewFitReplayBuffer (sb3_skewfit.LatentSkewFitReplayBuffer)"
+            )
+        return super().__new__(cls)
+
+    def __init__(
+        self,
+        buffer_size: int,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        env: VecEnv,
+        device: th.device | str = "auto",
+        n_envs: int = 1,
+        optimize_memory_usage: bool = False,
+        handle_timeout_termination: bool = True,
+        n_sampled_goal: int = 4,
+        goal_selection_strategy: GoalSelectionStrategy | str = "future",
+        copy_info_dict: bool = False,
+        *,
+        alpha: float = -1.0,
+        rollout_goal_fraction: float = 0.2,
+        future_goal_fraction: float = 0.3,
+        skewed_goal_fraction: float = 0.5,
+        prior_goal_fraction: float = 0.0,
+        n_importance_samples: int = 10,
+        density_estimator: str = "iwae",
+        log_prob_precision: str = "float32",
+        refresh_chunk_size: int = 4096,
+        prior_pool_size: int = 10_000,
+        max_weight_ratio: float | None = None,
+        stability_samples: int = 1024,
+        seed: int | None = None,
+        frame_keys: str | Sequence[str] | None = "auto",
+        episode_frames_capacity: int | None = None,
+        achieved_goal_is_observation: bool = True,
+        hazan_lambda: float = 0.0,
+    ):
+        checked = check_buffer_arguments(
+            alpha=alpha,
+            n_sampled_goal=n_sampled_goal,
+            max_weight_ratio=max_weight_ratio,
+            hazan_lambda=hazan_lambda,
+            rollout_goal_fraction=rollout_goal_fraction,
+            future_goal_fraction=future_goal_fraction,
+            skewed_goal_fraction=skewed_goal_fraction,
+            prior_goal_fraction=prior_goal_fraction,
+            n_importance_samples=n_importance_samples,
+            density_estimator=density_estimator,
+            log_prob_precision=log_prob_precision,
+            refresh_chunk_size=refresh_chunk_size,
+            prior_pool_size=prior_pool_size,
+            stability_samples=stability_samples,
+        )
+        super().__init__(
+            buffer_size,
+            observation_space,
+            action_space,
+            env,
+            device=device,
+            n_envs=n_envs,
+            optimize_memory_usage=optimize_memory_usage,
+            handle_timeout_termination=handle_timeout_termination,
+            n_sampled_goal=n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
+            copy_info_dict=copy_info_dict,
+            frame_keys=frame_keys,
+            episode_frames_capacity=episode_frames_capacity,
+            achieved_goal_is_observation=achieved_goal_is_observation,
+        )
+        self.alpha: float = checked["alpha"]
+        self.max_weight_ratio: float | None = checked["max_weight_ratio"]
+        self.hazan_lambda: float = checked["hazan_lambda"]
+        self.goal_fractions: dict[str, float] = checked["goal_fractions"]
+        self.n_importance_samples: int = checked["n_importance_samples"]
+        self.density_estimator: str = checked["density_estimator"]
+        self.log_prob_precision: str = checked["log_prob_precision"]
+        self.refresh_chunk_size: int = checked["refresh_chunk_size"]
+        self.prior_pool_size: int = checked["prior_pool_size"]
+        self.stability_samples: int = checked["stability_samples"]
+        # Never a draw from numpy's global generator: HER-configured, this buffer must reproduce
+        # HerReplayBuffer's run under the same model seed exactly.
+        self.rng = make_generator(seed)
+
+        # log q(s') per slot (NaN: not estimated since the slot was written).
+        self.log_density = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float64)
+        # Slots that are in the current SIR table and were not overwritten since it was built.
+        self._in_table = np.zeros((self.buffer_size, self.n_envs), dtype=bool)
+        self._sir: SIRSampler | None = None
+        self.skew_active = False
+        self.prior_goals: np.ndarray | None = None
+        self.n_refreshes = 0
+        self.refresh_stats: dict[str, float] = {}
+        self._log_density_fill = 0.0  # -log q of slots not estimated yet (Hazan reward)
+
+    # Pickled, until the ring is full, only in their filled rows (and the value of a row never written).
+    _SLOT_ARRAYS = (*CompactHerReplayBuffer._SLOT_ARRAYS, ("log_density", np.nan), ("_in_table", False))
+
+    def add(  # type: ignore[override]
+        self,
+        obs: dict[str, np.ndarray],
+        next_obs: dict[str, np.ndarray],
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
+        # super().add() writes at self.pos and then advances it: invalidate the slot first.
+        self.log_density[self.pos] = np.nan
+        self._in_table[self.pos] = False
+        super().add(obs, next_obs, action, reward, done, infos)
+
+    def density_inputs(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """What the density model is fit to and evaluated on, per slot: the state reached (s')."""
+        return self._stored("achieved_goal", batch_indices, env_indices, next_obs=True)
+
+    @property
+    def density_space(self) -> spaces.Box:
+        """The space of :meth:`density_inputs`."""
+        return self.observation_space.spaces["achieved_goal"]  # type: ignore[return-value]
+
+    # ------------------------------------------------------------------ p_skewed
+    def refresh(self, density_model: DensityModel | None = None, skew: bool = True) -> dict[str, float]:
+        """Recompute log q(s') for every valid slot and rebuild the SIR table (Eq. 3).
+
+        :param density_model: the VAE (anything with ``log_prob`` and ``sample``); None builds a
+            uniform table (no density yet)
+        :param skew: False builds a uniform table even with a model (MLE phase of the C.5
+            schedules, before the skew starts); the log densities are still recomputed
+        :return: statistics of the new table (ESS, weight entropy, ...)
+        """
+        valid = self.valid_slots()
+        if valid.size == 0:
+            raise RuntimeError(
+                f"{type(self).__name__}.refresh: no complete episode stored yet; refresh after the first episode ends"
+            )
+        b_idx, e_idx = np.unravel_index(valid, self.ep_length.shape)
+        self._in_table[:] = False
+        stats: dict[str, float] = {"n_states": float(valid.size)}
+        if density_model is None:
+            self._sir = SIRSampler(valid)
+            self.skew_active = False
+        else:
+            self._check_density_model(density_model)
+            stats.update(self._follow_density_model(density_model))
+            self.skew_active = bool(skew) and self.alpha != 0.0
+            if self._log_density_needed:
+                log_q = self._estimate_log_density(density_model, b_idx, e_idx)
+                self.log_density[b_idx, e_idx] = log_q
+                self._log_density_fill = float(np.mean(log_q))
+            else:
+                self.log_density[b_idx, e_idx] = np.nan
+                log_q = None
+            if self.skew_active:
+                assert log_q is not None
+                w = truncate_weights(skew_weights(log_q, self.alpha), self.max_weight_ratio)
+                self._sir = SIRSampler(valid, w)
+                stats["ess"] = effective_sample_size(w)
+                stats["ess_fraction"] = stats["ess"] / valid.size
+                stats["weight_entropy"] = weight_entropy(w, normalise=True)
+                stats.update(self._stability(density_model, b_idx, e_idx, log_q))
+            else:
+                self._sir = SIRSampler(valid)
+                stats["ess"] = float(valid.size)
+                stats["ess_fraction"] = 1.0
+                stats["weight_entropy"] = 1.0
+            if log_q is not None:
+                stats["log_density_mean"] = float(np.mean(log_q))
+                stats["log_density_min"] = float(np.min(log_q))
+                stats["log_density_max"] = float(np.max(log_q))
+                # NaN / +inf estimates get no skew weight; counted so a broken model shows.
+                stats["n_unusable_log_density"] = float(count_unusable(log_q))
+            self._refresh_prior_goals(density_model)
+        self._in_table[b_idx, e_idx] = True
+        self.n_refreshes += 1
+        self.refresh_stats = stats
+        return stats
+
+    def _follow_density_model(self, model: DensityModel) -> dict[str, float]:
+        """What :meth:`refresh` updates from a new model before estimating log q; its statistics."""
+        return {}
+
+    @property
+    def _log_density_needed(self) -> bool:
+        """Whether :meth:`refresh` estimates log q (:meth:`refresh` sets ``skew_active`` first)."""
+        return True
+
+    def _refresh_prior_goals(self, model: DensityModel) -> None:
+        """Draw the pool of prior goals (:meth:`sample_prior_goals`) from a new model."""
+        self.prior_goals = self._sample_prior_pool(model)
+
+    def _stability(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray, log_q: np.ndarray) -> dict[str, float]:
+        """Refresh-to-refresh stability of p_skewed: a second independent log q estimate on a
+        random subset of the slots, compared with the first (see ``stability_samples``)."""
+        m = min(self.stability_samples, b_idx.size)
+        if m < 2:
+            return {}
+        pick = self.rng.choice(b_idx.size, size=m, replace=False)
+        again = self._estimate_log_density(model, b_idx[pick], e_idx[pick])
+        first, second = skew_weights(log_q[pick], self.alpha), skew_weights(again, self.alpha)
+        cap = self.max_weight_ratio
+        return {
+            "stability_tv": total_variation(truncate_weights(first, cap), truncate_weights(second, cap)),
+            "log_density_noise": float(np.mean(np.abs(log_q[pick] - again))),
+        }
+
+    def _check_density_model(self, model: DensityModel) -> None:
+        goal_shape = self.density_space.shape
+        expected = getattr(model, "input_shape", None)
+        if expected is not None and tuple(expected) != tuple(goal_shape):
+            raise ValueError(
+                f"density model input shape {tuple(expected)} does not match the buffer's {self._density_inputs_name} "
+                f"shape {tuple(goal_shape)}: build the VAE for the goal space of this env"
+            )
+
+    @th.no_grad()
+    def _estimate_log_density(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray) -> np.ndarray:
+        out = np.empty(b_idx.size, dtype=np.float64)
+        step = self.refresh_chunk_size
+        kwargs = {} if self.log_prob_precision == "float32" else {"precision": self.log_prob_precision}
+        for start in range(0, b_idx.size, step):
+            data = self.density_inputs(b_idx[start : start + step], e_idx[start : start + step])
+            lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator, **kwargs)
+            out[start : start + step] = lq.detach().cpu().numpy() if isinstance(lq, th.Tensor) else np.asarray(lq)
+        return out
+
+    @th.no_grad()
+    def _sample_prior_pool(self, model: DensityModel) -> np.ndarray | None:
+        if self.prior_pool_size <= 0 or not hasattr(model, "sample"):
+            return None
+        x = model.sample(self.prior_pool_size, noise=True)
+        x = x.detach().cpu().numpy() if isinstance(x, th.Tensor) else np.asarray(x)
+        space = self.observation_space.spaces["achieved_goal"]
+        x = x.reshape((self.prior_pool_size, *self.obs_shape["achieved_goal"]))
+        if isinstance(space, spaces.Box):
+            x = np.clip(x, space.low, space.high)
+        return x.astype(space.dtype)
+
+    def sample_skewed_slots(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(pos, env) indices of ``n`` slots drawn from p_skewed by SIR, only from complete episodes.
+
+        Draws whose slot was overwritten since the last refresh are redrawn; before the first
+        refresh (or if redraws keep failing) they fall back to uniform over valid slots.
+        """
+        flat = np.empty(n, dtype=np.int64)
+        todo = np.arange(n)
+        if self._sir is not None:
+            ep_length, in_table = self.ep_length.reshape(-1), self._in_table.reshape(-1)
+            for _ in range(4):
+                draw = self._sir.sample(todo.size, self.rng)
+                # Checked per draw (O(n)), never over the whole buffer.
+                ok = (ep_length[draw] > 0) & in_table[draw]
+                flat[todo[ok]] = draw[ok]
+                todo = todo[~ok]
+                if todo.size == 0:
+                    break
+        if todo.size:
+            valid = self.valid_slots()
+            if valid.size == 0:
+                raise RuntimeError(
+                    "Unable to sample before the end of the first episode: make learning_starts larger than one episode"
+                )
+            flat[todo] = valid[self.rng.integers(0, valid.size, size=todo.size)]
+        b_idx, e_idx = np.unravel_index(flat, self.ep_length.shape)
+        return b_idx, e_idx
+
+    def sample_skewed_goals(self, n: int) -> np.ndarray:
+        """``n`` achieved goals drawn from p_skewed over the whole buffer (Alg. 2 l. 6 and 15)."""
+        b_idx, e_idx = self.sample_skewed_slots(n)
+        return self._stored("achieved_goal", b_idx, e_idx, next_obs=True)  # a new array (fancy indexing)
+
+    def sample_prior_goals(self, n: int) -> np.ndarray:
+        """``n`` samples of the generative model q_phi^G (from the pool drawn at the last refresh).
+
+        Before any density model exists they fall back to p_skewed (uniform) buffer goals.
+        """
+        if self.prior_goals is None:
+            return self.sample_skewed_goals(n)
+        return self.prior_goals[self.rng.integers(0, len(self.prior_goals), size=n)].copy()
+
+    @property
+    def _prior_goals_available(self) -> bool:
+        """Whether :meth:`sample_prior_goals` draws without a complete episode stored."""
+        return self.prior_goals is not None
+
+    def sample_density_data(self, n: int, skewed: bool = True) -> np.ndarray:
+        """A training batch for the density model: p_skewed (SIR) samples, or uniform (MLE)."""
+        if skewed:
+            b_idx, e_idx = self.sample_skewed_slots(n)
+        else:
+            valid = self.valid_slots()
+            if valid.size == 0:
+                raise RuntimeError("no complete episode stored yet: cannot sample density-model data")
+            b_idx, e_idx = np.unravel_index(valid[self.rng.integers(0, valid.size, size=n)], self.ep_length.shape)
+        return self.density_inputs(b_idx, e_idx)
+
+    def sample_exploration_goals(self, n: int, source: str = "skewed") -> np.ndarray | None:
+        """Goals to explore towards (Alg. 2 l. 5-6); None while the buffer has no complete episode."""
+        if not (source == "prior" and self._prior_goals_available) and not self.has_complete_episode:
+            return None
+        if source == "skewed":
+            return self.sample_skewed_goals(n)
+        if source == "prior":
+            return self.sample_prior_goals(n)
+        raise ValueError(f"exploration goal source must be 'skewed' or 'prior', got {source!r}")
+
+    # ------------------------------------------------------------------ RL batches
+    def hazan_reward(self, batch_indices: np.ndarray, env_indices: np.ndarray) -> np.ndarray:
+        """r_Hazan(s') = -log q(s') of the slots' next states (Hazan et al. 2019 Sec. 5.2, with the
+        App. C.1 estimate of the last refresh; slots stored since then get that refresh's mean)."""
+        log_q = self.log_density[batch_indices, env_indices]
+        return -np.where(np.isnan(log_q), self._log_density_fill, log_q).astype(np.float32)
+
+    def _source_counts(self, batch_size: int) -> dict[str, int]:
+        counts = {s: int(self.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")}
+        counts["rollout"] = batch_size - sum(counts.values())
+        return counts
+
+    def _relabel_goals(self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, counts: dict[str, int]) -> None:
+        """Goals of the relabelled transitions: [future | skewed | prior]."""
+        super()._relabel_goals(goals, batch_indices, env_indices, counts)
+        n_fut, n_skw, n_pri = counts["future"], counts["skewed"], counts["prior"]
+        if n_skw:
+            goals[n_fut : n_fut + n_skw] = self.sample_skewed_goals(n_skw)
+        if n_pri:
+            goals[n_fut + n_skw : n_fut + n_skw + n_pri] = self.sample_prior_goals(n_pri)
+
+    def _compute_rewards(
+        self, next_achieved_goal: np.ndarray, desired_goal: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray
+    ) -> np.ndarray:
+        """The reward of reaching the goal (:meth:`_goal_rewards`) plus lambda * the Hazan et al. reward."""
+        rewards = self._goal_rewards(next_achieved_goal, desired_goal, batch_indices, env_indices)
+        if self.hazan_lambda:
+            rewards = rewards + self.hazan_lambda * self.hazan_reward(batch_indices, env_indices).reshape(-1, 1)
+        return rewards
+
+    def _goal_rewards(
+        self, next_achieved_goal: np.ndarray, desired_goal: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray
+    ) -> np.ndarray:
+        """r = reward(s_{t+1}, g), shape ``(n, 1)``: the env's ``compute_reward``."""
+        return super()._compute_rewards(next_achieved_goal, desired_goal, batch_indices, env_indices)
