@@ -48,9 +48,9 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
     latents in the observation keys, the frames of ``info["frames"]`` in a frame store, rewards
     -||z' - z_g|| (Alg. 2 l. 16), and a :meth:`refresh` that re-encodes every stored frame.
 
-    Takes every argument of SkewFitReplayBuffer but ``frame_keys`` and ``achieved_goal_is_observation``
-    (the frame store holds the frames of the infos), plus the ones below. The density model is fit
-    to the stored frames of s'.
+    Takes every argument of SkewFitReplayBuffer but ``frame_keys`` (the observation keys hold latents;
+    the frame store holds the frames of the infos, and ``achieved_goal_is_observation`` does not
+    apply), plus the ones below. The density model is fit to the stored frames of s'.
 
     :param frame_shape: shape of the frames; None takes the LatentGoalVecEnv's
     :param prior_goal_distribution: where ``prior`` goals come from: ``"standard"`` (z ~ N(0, I),
@@ -95,6 +95,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
             n_sampled_goal=n_sampled_goal,
             goal_selection_strategy=goal_selection_strategy,
             copy_info_dict=copy_info_dict,
+            frame_keys=None,
             **kwargs,
         )
         self.latent_dim = int(observation_space.spaces["observation"].shape[0])
