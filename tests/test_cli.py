@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_skewfit.cli import CLIError, config_dir, load_config
+from sb3_skewfit.zoo_config import CLIError, config_dir, load_config
 from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 from cli_helpers import run_cli as run
 
@@ -183,7 +183,7 @@ def test_sigterm_saves_the_model_and_vae(tmp_path):
 
 
 def test_dotted_params_set_one_keyword_of_a_dict_entry():
-    from sb3_skewfit.cli import apply_dotted_params
+    from sb3_skewfit.zoo_config import apply_dotted_params
 
     entry = {"replay_buffer_kwargs": "dict(alpha=-1.0, n_importance_samples=10)", "env_kwargs": {"reward_type": "sparse"}}
     out = apply_dotted_params(entry, {"replay_buffer_kwargs.alpha": -0.5, "env_kwargs.n_rooms": 4, "policy_kwargs.x": 1}, "E")

@@ -227,7 +227,7 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
 
 
 def test_bundled_sweeps_name_existing_configs():
-    from sb3_skewfit.cli import config_dir, load_config, variant_key
+    from sb3_skewfit.zoo_config import config_dir, load_config, variant_key
 
     folder = os.path.join(os.path.dirname(__file__), "..", "sweeps")
     files = sorted(f for f in os.listdir(folder) if f.endswith(".yml"))

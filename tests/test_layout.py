@@ -1,0 +1,42 @@
+"""The package's layout: no import cycles, no module over 500 lines (tools/import_graph.py)."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _import_graph_tool():
+    spec = importlib.util.spec_from_file_location("import_graph", ROOT / "tools" / "import_graph.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["import_graph"] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_tool_finds_a_cycle_hidden_in_a_function(tmp_path):
+    tool = _import_graph_tool()
+    package = tmp_path / tool.PACKAGE
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "a.py").write_text("from sb3_skewfit import b\n")
+    (package / "b.py").write_text("def f():\n    from sb3_skewfit.a import x\n")
+    (package / "c.py").write_text("from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from sb3_skewfit import a\n")
+    graph = tool.import_graph(tmp_path)
+    assert graph["sb3_skewfit.a"] == {"sb3_skewfit.b"}
+    assert graph["sb3_skewfit.c"] == set()  # imports for type checkers only never run
+    assert tool.cycles(graph) == [["sb3_skewfit.a", "sb3_skewfit.b"]]
+    (package / "long.py").write_text("x = 1\n" * 501)
+    assert tool.long_modules(500, tmp_path) == {"sb3_skewfit.long": 501}
+
+
+def test_the_package_has_no_import_cycle():
+    tool = _import_graph_tool()
+    graph = tool.import_graph()
+    assert len(graph) > 20
+    assert tool.cycles(graph) == []
+
+
+def test_no_module_is_over_500_lines():
+    assert _import_graph_tool().long_modules(500) == {}
