@@ -9,6 +9,7 @@ The Skew-Fit idea lives in three places:
 """
 
 import os
+from typing import TYPE_CHECKING, Any
 
 # Offscreen MuJoCo rendering on machines without a display (EGL; must be set before mujoco is
 # imported anywhere). A user's own choice is kept.
@@ -19,6 +20,11 @@ from sb3_skewfit.version import __version__  # noqa: E402
 # ``import sb3_skewfit`` registers the SkewFit/ envs, as ``import gymnasium_robotics`` does (so
 # ``gym.register_envs(sb3_skewfit)`` works); registration imports only gymnasium, not torch or SB3.
 import sb3_skewfit.envs  # noqa: E402,F401
+
+if TYPE_CHECKING:  # the lazy exports below, for type checkers and IDEs
+    from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
+    from sb3_skewfit.vae import ConvVAE, MlpVAE, load_vae, save_vae
+    from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
 
 # Public names, imported on first use so that registering the envs (``import sb3_skewfit.envs``,
 # e.g. in SubprocVecEnv workers) does not import torch and SB3.
@@ -37,7 +43,7 @@ _EXPORTS = {
 __all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> Any:
     if name in _EXPORTS:
         import importlib
 

@@ -110,7 +110,7 @@ def resolve_resume(path: str, prefix: str = "rl_model") -> tuple[str, str]:
             if not os.path.isfile(path):
                 raise ValueError(f"-i {path}: no such model file")
             return path, f"resuming from {path} (no checkpoint-set markers in its folder: taken as it is)"
-    skipped = []
+    skipped: list[str] = []
     for steps, files in complete_sets(folder or ".", prefix):
         if newest is not None and steps > newest:
             continue

@@ -30,11 +30,12 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import torch
 
-from sb3_skewfit.envs.four_rooms import step_dynamics
+from sb3_skewfit.envs.four_rooms import FourRoomsEnv, step_dynamics
 from sb3_skewfit.envs.walls import free_cell_mask, project_to_free
 from sb3_skewfit.metrics import grid_entropy, histogram_2d
 from sb3_skewfit.skew import (
@@ -184,7 +185,8 @@ def run_oracle(config: OracleConfig) -> dict:
     torch.manual_seed(config.seed)
 
     # The env's own constructor defaults: walls, noise std 0.0605 and start (App. D).
-    env = gym.make(config.env_id, **config.env_kwargs).unwrapped
+    # Four Rooms, the only supported env (checked by OracleConfig).
+    env = cast(FourRoomsEnv, gym.make(config.env_id, **config.env_kwargs).unwrapped)
     walls, low, high = env.walls, env.low, env.high
     mask = free_cell_mask(walls, low, high, config.bins)
     max_nats = math.log(int(mask.sum()))

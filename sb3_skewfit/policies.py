@@ -24,6 +24,9 @@ class BoundedCombinedExtractor(BaseFeaturesExtractor):
         use SB3's ``CombinedExtractor`` or a latent wrapper for images)
     """
 
+    center: th.Tensor
+    half_range: th.Tensor
+
     def __init__(self, observation_space: spaces.Dict) -> None:
         if not isinstance(observation_space, spaces.Dict):
             raise ValueError(f"BoundedCombinedExtractor needs a Dict observation space, got {observation_space}")

@@ -11,7 +11,7 @@ produced, so long videos need no more memory than one frame.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -45,7 +45,7 @@ class FrameWriter:
         try:
             import cv2
 
-            writer = cv2.VideoWriter(self.path, cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (frame.shape[1], frame.shape[0]))
+            writer = cv2.VideoWriter(self.path, cv2.VideoWriter.fourcc(*"mp4v"), self.fps, (frame.shape[1], frame.shape[0]))
             if writer.isOpened():
                 self._writer, self._cv2, self.kind = writer, cv2, "mp4"
                 return
@@ -110,6 +110,7 @@ def record_video(
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
+    from sb3_skewfit.vae import ConvVAE
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint, load_vae
     from sb3_skewfit.vec_env import LatentGoalVecEnv
 
@@ -123,7 +124,8 @@ def record_video(
         raise ValueError(f"unknown algo {algo!r}: use one of {sorted(ALGOS)}")
     vae, _ = load_vae(vae_path or find_vae_checkpoint(model_path), device="cpu")
     venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
-    env = LatentGoalVecEnv(venv, latent_dim=vae.latent_dim, vae=vae, device="cpu", seed=seed)
+    # A pixel model's VAE: a ConvVAE.
+    env = LatentGoalVecEnv(venv, latent_dim=vae.latent_dim, vae=cast(ConvVAE, vae), device="cpu", seed=seed)
     # The policy only: a small buffer instead of the training one (its frames are not needed).
     model = ALGOS[algo].load(model_path, env=env, device="cpu", custom_objects={"buffer_size": 1000, "learning_starts": 0})
     episodes: list[dict[str, Any]] = []

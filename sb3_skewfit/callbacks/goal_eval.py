@@ -158,7 +158,8 @@ class GoalEvalCallback(EvalCallback):
             return self.best_metric if self.best_metric in self.last_metrics else None
         found = [k for k in DEFAULT_METRICS if k in self.last_metrics]
         preferred = [k for k in found if k != "hand_distance"]
-        return (preferred or found or [None])[0]
+        candidates = preferred or found
+        return candidates[0] if candidates else None
 
     def _update_best_model(self, new_best_reward: bool) -> None:
         """Save the model if the evaluation just run is the best so far: by the lowest final

@@ -19,7 +19,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import torch as th
@@ -34,6 +34,9 @@ from sb3_skewfit.skew import SKEW_PHASE_UNIFORM_FRACTION
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
 from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
 from sb3_skewfit.vec_env.exploration_goal import check_goal_source
+
+if TYPE_CHECKING:
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
 
 def build_density_model(goal_space: spaces.Space, model_class: str | None = None, **kwargs: Any) -> VAE:
@@ -120,6 +123,8 @@ class VAETrainingCallback(BaseCallback):
     :param device: torch device of the VAE (``"auto"``: CUDA if available)
     """
 
+    model: OffPolicyAlgorithm  # one with a replay buffer
+
     def __init__(
         self,
         schedule: str | list[dict[str, Any]] = "four_rooms",
@@ -171,7 +176,8 @@ class VAETrainingCallback(BaseCallback):
     # ------------------------------------------------------------------ set-up
     @property
     def buffer(self) -> SkewFitReplayBuffer:
-        return self.model.replay_buffer  # type: ignore[return-value]
+        # Checked in _init_callback.
+        return cast(SkewFitReplayBuffer, self.model.replay_buffer)
 
     def _init_callback(self) -> None:
         if not isinstance(self.model.replay_buffer, SkewFitReplayBuffer):
@@ -301,10 +307,11 @@ class VAETrainingCallback(BaseCallback):
     def _set_last_obs(self, obs: dict[str, np.ndarray]) -> None:
         """Make ``obs`` (from the exploration wrapper) the observation the next step starts from."""
         vec_normalize = self.model.get_vec_normalize_env()
+        model_obs: np.ndarray | dict[str, np.ndarray] = obs
         if vec_normalize is not None:
             self.model._last_original_obs = obs
-            obs = vec_normalize.normalize_obs(obs)
-        self.model._last_obs = obs  # type: ignore[assignment]
+            model_obs = vec_normalize.normalize_obs(obs)
+        self.model._last_obs = model_obs
 
     def _on_training_end(self) -> None:
         # Not after a failed set-up (e.g. a corrupt checkpoint): that error must surface, not a save.

@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import re
 import tempfile
-from typing import Any
+from typing import Any, Literal, overload
 
 import torch
 
@@ -133,6 +133,14 @@ def load_vae(path: str | os.PathLike,
     except (TypeError, ValueError, RuntimeError) as e:
         raise ValueError(f"{path}: cannot rebuild {class_name} from it: {_one_line(e)}") from e
     return model.to(device), checkpoint
+
+
+@overload
+def find_vae_checkpoint(model_path: str, *, required: Literal[True] = ...) -> str: ...
+
+
+@overload
+def find_vae_checkpoint(model_path: str, *, required: bool) -> str | None: ...
 
 
 def find_vae_checkpoint(model_path: str, *, required: bool = True) -> str | None:

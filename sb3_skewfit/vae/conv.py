@@ -6,7 +6,7 @@ from __future__ import annotations
 import copy
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import torch
 from torch import nn
@@ -203,18 +203,26 @@ class _SubPixelDecoder(nn.Module):
     is at [b, j, i, rh, rw, c].
     """
 
+    body: nn.Sequential
+    conv: nn.Conv2d
+    dtype: torch.dtype
+    stride: int
+    channels: int
+
     # oneDNN runs the sub-pixel convolution much faster than the transposed one, whose 3 output
     # channels it handles poorly (benchmarks/RESULTS.md).
     def __init__(self, vae: ConvVAE, dtype: torch.dtype):
         super().__init__()
-        body, last = list(vae.decoder)[:-1], vae.decoder[-1]
+        # The type is checked below, with the layout.
+        body, last = list(vae.decoder)[:-1], cast(nn.ConvTranspose2d, vae.decoder[-1])
         k, s = last.kernel_size[0], last.stride[0]
         height = vae.image_shape[0]
         taps = -(-k // s)
         if not isinstance(last, nn.ConvTranspose2d) or last.padding != (0, 0) or height % s or height != s * (
                 (height - k) // s + taps):
             raise ValueError("_SubPixelDecoder needs a last ConvTranspose2d without padding whose output fills s x s blocks")
-        self.body = copy.deepcopy(nn.Sequential(*body)).to(dtype).to(memory_format=torch.channels_last)
+        # Module.to takes memory_format at runtime; torch's overloads of it leave it out.
+        self.body = copy.deepcopy(nn.Sequential(*body)).to(dtype).to(memory_format=torch.channels_last)  # type: ignore[call-overload]
         c_in, c_out = last.in_channels, last.out_channels
         w = last.weight.detach().new_zeros(c_in, c_out, s * taps, s * taps)
         w[:, :, :k, :k] = last.weight.detach()
@@ -222,8 +230,9 @@ class _SubPixelDecoder(nn.Module):
         w = w.reshape(c_in, c_out, taps, s, taps, s).flip(2).flip(4).permute(3, 5, 1, 0, 2, 4)
         self.conv = nn.Conv2d(c_in, s * s * c_out, taps, padding=taps - 1)
         self.conv.weight.data = w.reshape(s * s * c_out, c_in, taps, taps).contiguous()
+        assert self.conv.bias is not None and last.bias is not None  # both built with a bias
         self.conv.bias.data = last.bias.detach().repeat(s * s)
-        self.conv.to(dtype).to(memory_format=torch.channels_last)
+        self.conv.to(dtype).to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # as above
         self.requires_grad_(False)
         self.dtype, self.stride, self.channels = dtype, s, c_out
 

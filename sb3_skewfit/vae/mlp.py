@@ -49,6 +49,11 @@ class MlpVAE(VAE):
     :param max_logvar: upper bound of the encoder's log variance
     """
 
+    input_low: list[float] | None
+    input_high: list[float] | None
+    _center: torch.Tensor
+    _half_range: torch.Tensor
+
     def __init__(
         self,
         input_dim: int,
@@ -56,8 +61,8 @@ class MlpVAE(VAE):
         hidden_sizes: Sequence[int] = (400, 300),
         beta: float = 1.0,
         decoder_std: float = 0.1,
-        input_low: float | Sequence[float] | None = None,
-        input_high: float | Sequence[float] | None = None,
+        input_low: float | Sequence[float] | np.ndarray | None = None,
+        input_high: float | Sequence[float] | np.ndarray | None = None,
         min_logvar: float = -10.0,
         max_logvar: float = 2.0,
     ):
@@ -73,6 +78,7 @@ class MlpVAE(VAE):
             self.input_low = self.input_high = None
             center, half_range = np.zeros(self.input_dim), np.ones(self.input_dim)
         else:
+            assert input_high is not None  # given together, checked above
             low = self._bound_array("input_low", input_low)
             high = self._bound_array("input_high", input_high)
             if not np.all(high > low):
@@ -98,7 +104,7 @@ class MlpVAE(VAE):
         dec_sizes = [self.latent_dim, *self.hidden_sizes]
         self.decoder = nn.Sequential(*_mlp(dec_sizes), nn.Linear(dec_sizes[-1], self.input_dim))
 
-    def _bound_array(self, name: str, value: float | Sequence[float]) -> np.ndarray:
+    def _bound_array(self, name: str, value: float | Sequence[float] | np.ndarray) -> np.ndarray:
         arr = np.asarray(value, dtype=np.float64)
         if arr.ndim == 0:
             arr = np.full(self.input_dim, float(arr))

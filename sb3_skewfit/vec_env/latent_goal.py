@@ -29,7 +29,7 @@ Without a sampler (evaluation envs) the env's own goal image is encoded and kept
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
 import torch as th
@@ -38,9 +38,20 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import ConvVAE, load_vae
-from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv
+from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv, GoalSampler
 
 FRAMES_INFO_KEY = "frames"
+
+
+class LatentGoalSampler(GoalSampler, Protocol):
+    """What :class:`LatentGoalVecEnv` draws goals from (a latent
+    :class:`~sb3_skewfit.buffer.SkewFitReplayBuffer`; its ``sample_prior_goals``, when it has one,
+    gives the prior goals)."""
+
+    @property
+    def has_complete_episode(self) -> bool: ...
+
+    def sample_goal_states(self, n: int) -> tuple[np.ndarray, np.ndarray] | None: ...
 
 
 def latent_distance_reward(achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
@@ -68,6 +79,8 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         global RNG without drawing from it
     """
 
+    sampler: LatentGoalSampler | None
+
     def __init__(
         self,
         venv: VecEnv,
@@ -86,7 +99,8 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
             raise ValueError(
                 f"LatentGoalVecEnv needs a Dict image goal env (observation, achieved_goal, desired_goal), got {space}"
             )
-        frame_space = space.spaces["observation"]
+        # A uint8 Box: checked with the other keys below.
+        frame_space = cast(spaces.Box, space.spaces["observation"])
         for key in ("observation", "achieved_goal", "desired_goal"):
             s = space.spaces.get(key, frame_space)
             if not (isinstance(s, spaces.Box) and s.dtype == np.uint8 and len(s.shape) == 3 and s.shape == frame_space.shape):
@@ -172,6 +186,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         if drawn is None:
             return None
         z, frames = drawn
+        assert self.goal_frames is not None  # set with self.goals in reset()
         self.goals[:] = z
         self.goal_frames[:] = frames
         self.n_exploration_goals += self.num_envs
@@ -208,6 +223,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
             if self.sampler is not None and self.source != "env":
                 self.n_exploration_goals += env_indices.size
         self._next_goals = None
+        assert self.goals is not None
         obs["desired_goal"] = self.goals.copy()
 
     def _compute_reward(self, achieved: np.ndarray, desired: np.ndarray, infos: list[dict[str, Any]]) -> np.ndarray:
