@@ -23,6 +23,7 @@ from sb3_skewfit.version import __version__  # noqa: E402
 import sb3_skewfit.envs  # noqa: E402,F401
 
 if TYPE_CHECKING:  # the lazy exports below, for type checkers and IDEs
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.vae import ConvVAE, MlpVAE, load_vae, save_vae
     from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
