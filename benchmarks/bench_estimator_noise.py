@@ -30,7 +30,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _report import add_output_args, command_line, emit  # noqa: E402
+from _report import add_output_args, command_line, emit
 
 SETTINGS = [("iwae", 1, 1), ("iwae", 10, 1), ("iwae", 100, 1), ("elbo", 10, 1), ("iwae", 10, 4)]
 
@@ -49,8 +49,10 @@ def load_run(folder: str):
 
 
 def estimate(vae, x: np.ndarray, estimator: str, n: int, repeats: int, generator: torch.Generator) -> np.ndarray:
-    out = [vae.log_prob(x, n_samples=n, estimator=estimator, generator=generator).numpy().astype(np.float64)
-           for _ in range(repeats)]
+    out = [
+        vae.log_prob(x, n_samples=n, estimator=estimator, generator=generator).numpy().astype(np.float64)
+        for _ in range(repeats)
+    ]
     return np.mean(out, axis=0)
 
 
@@ -72,14 +74,16 @@ def measure(vae, states: np.ndarray, n_states: int, seed: int) -> list[dict]:
         second = estimate(vae, x, estimator, n, repeats, generator)
         w1, w2 = skew_weights(first, -1.0), skew_weights(second, -1.0)
         drawn = x[SIRSampler(np.arange(len(x)), w1).sample(len(x), rng)]
-        rows.append({
-            "setting": f"{estimator} N={n}" + (f", mean of {repeats}" if repeats > 1 else ""),
-            "tv": total_variation(w1, w2),
-            "noise": float(np.mean(np.abs(first - second))),
-            "ess": effective_sample_size(w1) / len(x),
-            "goal_entropy": float(env.coverage_entropy(drawn)),
-            "ms": ms,
-        })
+        rows.append(
+            {
+                "setting": f"{estimator} N={n}" + (f", mean of {repeats}" if repeats > 1 else ""),
+                "tv": total_variation(w1, w2),
+                "noise": float(np.mean(np.abs(first - second))),
+                "ess": effective_sample_size(w1) / len(x),
+                "goal_entropy": float(env.coverage_entropy(drawn)),
+                "ms": ms,
+            }
+        )
     return rows
 
 
@@ -91,14 +95,19 @@ def main(argv: list[str] | None = None) -> None:
     add_output_args(parser)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    lines = [f"Command: `{command_line(argv)}`", "",
-             "| run | estimator | stability TV | noise (nats) | ESS / states | p_skewed goal entropy | ms / 1000 states |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"Command: `{command_line(argv)}`",
+        "",
+        "| run | estimator | stability TV | noise (nats) | ESS / states | p_skewed goal entropy | ms / 1000 states |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for folder in args.runs:
         vae, states = load_run(folder)
         for row in measure(vae, states, args.states, args.seed):
-            lines.append(f"| {os.path.relpath(folder)} | {row['setting']} | {row['tv']:.3f} | {row['noise']:.3f} | "
-                         f"{row['ess']:.3f} | {row['goal_entropy']:.3f} | {row['ms']:.0f} |")
+            lines.append(
+                f"| {os.path.relpath(folder)} | {row['setting']} | {row['tv']:.3f} | {row['noise']:.3f} | "
+                f"{row['ess']:.3f} | {row['goal_entropy']:.3f} | {row['ms']:.0f} |"
+            )
     emit(lines, args)
 
 

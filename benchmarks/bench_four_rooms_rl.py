@@ -79,10 +79,36 @@ def run(args: Args, method: str, seed: int) -> dict:
 def train(args: Args, method: str, seed: int, log_dir: str) -> str:
     """One training run in its own folder (rl_zoo3 numbers runs per folder: parallel runs must not share one)."""
     os.makedirs(log_dir, exist_ok=True)
-    cmd = [sys.executable, "-m", "sb3_skewfit.cli", "train", "--algo", "sac", "--env", "SkewFit/FourRooms-v0",
-           "-n", str(args.steps), "--seed", str(seed), "-f", log_dir, "--save-replay-buffer",
-           "--eval-freq", str(args.eval_freq), "--eval-episodes", "50", "--final-eval-episodes", str(args.eval_episodes),
-           "--num-threads", "1", "--verbose", "0", "--log-interval", "-2", "--no-progress"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sb3_skewfit.cli",
+        "train",
+        "--algo",
+        "sac",
+        "--env",
+        "SkewFit/FourRooms-v0",
+        "-n",
+        str(args.steps),
+        "--seed",
+        str(seed),
+        "-f",
+        log_dir,
+        "--save-replay-buffer",
+        "--eval-freq",
+        str(args.eval_freq),
+        "--eval-episodes",
+        "50",
+        "--final-eval-episodes",
+        str(args.eval_episodes),
+        "--num-threads",
+        "1",
+        "--verbose",
+        "0",
+        "--log-interval",
+        "-2",
+        "--no-progress",
+    ]
     if METHODS[method]:
         cmd += ["--variant", METHODS[method]]
     if args.params:
@@ -158,8 +184,10 @@ def main() -> None:
         with open(os.path.join(args.out, "results.json"), "w") as f:
             json.dump({"args": vars(args), "results": results, "wall_time_s": time.time() - start}, f, indent=2)
     print(f"\nSAC on SkewFit/FourRooms-v0, {args.steps} steps, seeds {args.seeds} (mean +- std over seeds)\n")
-    print("| method | success rate (final, 100 episodes) | success, mean of the last 2 evaluations | "
-          "final distance | visited-state entropy | cells visited | train time (s) |")
+    print(
+        "| method | success rate (final, 100 episodes) | success, mean of the last 2 evaluations | "
+        "final distance | visited-state entropy | cells visited | train time (s) |"
+    )
     print("|---|---|---|---|---|---|---|")
     for m, rs in results.items():
         if not rs:
@@ -167,11 +195,13 @@ def main() -> None:
         last = [float(np.mean(r["curve_success"][-2:])) for r in rs]
         cells = [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}" for k in ("success_rate",)]
         cells.append(f"{np.mean(last):.3f} +- {np.std(last):.3f}")
-        cells += [f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}"
-                  for k in ("final_distance", "coverage_entropy", "cells_visited")]
+        cells += [
+            f"{np.mean([r[k] for r in rs]):.3f} +- {np.std([r[k] for r in rs]):.3f}"
+            for k in ("final_distance", "coverage_entropy", "cells_visited")
+        ]
         cells.append(f"{np.mean([r['train_time_s'] for r in rs]):.0f}")
         print(f"| {m} | " + " | ".join(cells) + " |")
-        print(f"|   per seed | " + ", ".join(f"{r['seed']}: {r['success_rate']:.2f}" for r in rs) + " | | | | | |")
+        print("|   per seed | " + ", ".join(f"{r['seed']}: {r['success_rate']:.2f}" for r in rs) + " | | | | | |")
     if any(results.values()):
         print(f"wrote {plot(results, os.path.join(args.out, 'four_rooms_rl.png'))}")
     print(f"\nwall time {time.time() - start:.0f}s")
@@ -198,7 +228,7 @@ def plot(results: dict[str, list[dict]], path: str) -> str:
         axes[0].fill_between(steps, curves.min(0), curves.max(0), alpha=0.2)
     axes[0].set(xlabel="env steps", ylabel="success on the env's goals", ylim=(0, 1), title="Four Rooms, SAC")
     axes[0].legend(loc="lower right")
-    for ax, m in zip(axes[1:], methods):
+    for ax, m in zip(axes[1:], methods, strict=False):
         with_goals = [r for r in results[m] if "desired_goals" in r]
         for x0, y0, x1, y1 in walls:
             ax.add_patch(plt.Rectangle((x0, y0), x1 - x0, y1 - y0, color="0.3"))

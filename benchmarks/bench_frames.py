@@ -173,8 +173,11 @@ def main() -> None:
         ("buffer arrays, MB", f"{her['buffer_bytes'] / mb:,.0f}", f"{sf['buffer_bytes'] / mb:,.0f}"),
         ("process RSS before the buffer, MB", f"{her['rss_start'] / mb:,.0f}", f"{sf['rss_start'] / mb:,.0f}"),
         ("process RSS after the fill, MB", f"{her['rss_end'] / mb:,.0f}", f"{sf['rss_end'] / mb:,.0f}"),
-        ("RSS increase (the buffer), MB", f"{(her['rss_end'] - her['rss_start']) / mb:,.0f}",
-         f"{(sf['rss_end'] - sf['rss_start']) / mb:,.0f}"),
+        (
+            "RSS increase (the buffer), MB",
+            f"{(her['rss_end'] - her['rss_start']) / mb:,.0f}",
+            f"{(sf['rss_end'] - sf['rss_start']) / mb:,.0f}",
+        ),
         ("peak RSS, MB", f"{her['peak_rss'] / mb:,.0f}", f"{sf['peak_rss'] / mb:,.0f}"),
         ("frames per transition", "6", f"{sf['frames_per_transition']:.3f}"),
         ("fill time, s", f"{her['fill_s']:.1f}", f"{sf['fill_s']:.1f}"),

@@ -22,7 +22,8 @@ import sys
 import time
 from dataclasses import dataclass, field
 
-from sb3_skewfit.oracle import OracleConfig, plot_results, run_oracle, write_results
+from sb3_skewfit.oracle import OracleConfig, run_oracle, write_results
+from sb3_skewfit.plotting import plot_results
 
 
 @dataclass
@@ -66,13 +67,18 @@ def main(argv: list[str] | None = None) -> None:
     bench = BenchConfig(**vars(parser.parse_args(argv)))
 
     # C.2 budget; everything else is OracleConfig's default (App. C.1 / C.2 values).
-    base = OracleConfig(iterations=bench.iterations, goals_per_iteration=1000, vae_batches=1000,
-                        batch_size=256, seed=bench.seed, threads=1)
+    base = OracleConfig(
+        iterations=bench.iterations, goals_per_iteration=1000, vae_batches=1000, batch_size=256, seed=bench.seed, threads=1
+    )
     runs = [(f"alpha={a:g}", dataclasses.replace(base, alpha=a)) for a in bench.alphas]
     runs += [(f"alpha=-1 seed={s}", dataclasses.replace(base, alpha=-1.0, seed=s)) for s in bench.extra_seeds]
     if bench.stabilised_ratio is not None:
-        runs.append((f"alpha=-1 truncated@{bench.stabilised_ratio:g}/N",
-                     dataclasses.replace(base, alpha=-1.0, max_weight_ratio=bench.stabilised_ratio)))
+        runs.append(
+            (
+                f"alpha=-1 truncated@{bench.stabilised_ratio:g}/N",
+                dataclasses.replace(base, alpha=-1.0, max_weight_ratio=bench.stabilised_ratio),
+            )
+        )
 
     start = time.perf_counter()
     if bench.jobs > 1:
@@ -82,30 +88,40 @@ def main(argv: list[str] | None = None) -> None:
         done = dict(map(run_named, runs))
     total = time.perf_counter() - start
 
-    results = {"runs": [done[name] for name, _ in runs], "names": [name for name, _ in runs],
-               "total_seconds": total, "machine": f"{platform.processor() or platform.machine()}, "
-               f"{os.cpu_count()} CPUs", "command": " ".join(["python", *sys.argv])}
+    results = {
+        "runs": [done[name] for name, _ in runs],
+        "names": [name for name, _ in runs],
+        "total_seconds": total,
+        "machine": f"{platform.processor() or platform.machine()}, " f"{os.cpu_count()} CPUs",
+        "command": " ".join(["python", *sys.argv]),
+    }
     os.makedirs(bench.output_dir, exist_ok=True)
     json_path = os.path.join(bench.output_dir, "oracle_four_rooms.json")
     png_path = os.path.join(bench.output_dir, "oracle_four_rooms.png")
     write_results(results, json_path)
     plot_results(results, png_path)
 
-    for name, run in zip(results["names"], results["runs"]):
+    for name, run in zip(results["names"], results["runs"], strict=False):
         its = run["iterations"]
-        print(f"\n### {name}  (max entropy 1.0 = {run['max_entropy_nats']:.3f} nats; "
-              f"{sum(r['seconds'] for r in its):.0f} s, {sum(r['seconds'] for r in its) / len(its):.1f} s/iteration)\n")
+        print(
+            f"\n### {name}  (max entropy 1.0 = {run['max_entropy_nats']:.3f} nats; "
+            f"{sum(r['seconds'] for r in its):.0f} s, {sum(r['seconds'] for r in its) / len(its):.1f} s/iteration)\n"
+        )
         print("| iteration | goals | states | buffer | skewed | ESS % | VAE KL | s |")
         print("|---|---|---|---|---|---|---|---|")
         for r in its:
             if r["iteration"] % bench.table_every == 0 or r["iteration"] == len(its) - 1:
-                print(f"| {r['iteration']} | {r['entropy_goals']:.3f} | {r['entropy_states']:.3f} | "
-                      f"{r['entropy_buffer']:.3f} | {r['entropy_skewed']:.3f} | {100 * r['ess_fraction']:.1f} | "
-                      f"{r['vae_kl']:.2f} | {r['seconds']:.1f} |")
+                print(
+                    f"| {r['iteration']} | {r['entropy_goals']:.3f} | {r['entropy_states']:.3f} | "
+                    f"{r['entropy_buffer']:.3f} | {r['entropy_skewed']:.3f} | {100 * r['ess_fraction']:.1f} | "
+                    f"{r['vae_kl']:.2f} | {r['seconds']:.1f} |"
+                )
         first = next((r["iteration"] for r in its if r["entropy_states"] >= 0.9), None)
-        print(f"\nfirst iteration with H(states) >= 0.9: {first}; "
-              f"max H(goals) {max(r['entropy_goals'] for r in its):.3f}, "
-              f"final H(buffer) {its[-1]['entropy_buffer']:.3f}")
+        print(
+            f"\nfirst iteration with H(states) >= 0.9: {first}; "
+            f"max H(goals) {max(r['entropy_goals'] for r in its):.3f}, "
+            f"final H(buffer) {its[-1]['entropy_buffer']:.3f}"
+        )
     print(f"\ntotal wall time {total:.0f} s; wrote {json_path} and {png_path}")
 
 

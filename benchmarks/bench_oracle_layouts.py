@@ -28,7 +28,7 @@ from sb3_skewfit.oracle import OracleConfig, run_oracle
 from sb3_skewfit.sweep import RunLock
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _report import add_output_args, command_line, emit  # noqa: E402
+from _report import add_output_args, command_line, emit
 
 REACH = 0.9  # target: goal entropy reached by alpha = -1
 HOLD = 0.85  # and held over the last 5 iterations
@@ -58,13 +58,17 @@ def run_one(out: str, layout: str, seed: int, alpha: float, iterations: int, ove
 
 
 def _run(path: str, layout: str, seed: int, alpha: float, iterations: int, overrides: dict) -> dict:
-    config = OracleConfig(alpha=alpha, seed=seed, iterations=iterations, env_kwargs={"walls": layout},
-                          verbose=False, **overrides)
+    config = OracleConfig(
+        alpha=alpha, seed=seed, iterations=iterations, env_kwargs={"walls": layout}, verbose=False, **overrides
+    )
     start = time.time()
     result = run_oracle(config)
     keep = ("entropy_goals", "entropy_states", "entropy_buffer", "entropy_skewed", "ess_fraction", "vae_kl")
     record = {
-        "layout": layout, "seed": seed, "alpha": alpha, "seconds": time.time() - start,
+        "layout": layout,
+        "seed": seed,
+        "alpha": alpha,
+        "seconds": time.time() - start,
         "config": result["config"],
         "curves": {k: [it[k] for it in result["iterations"]] for k in keep},
         "final_heatmaps": result["final_heatmaps"],
@@ -75,14 +79,19 @@ def _run(path: str, layout: str, seed: int, alpha: float, iterations: int, overr
         json.dump(record, f)
     os.replace(path + ".tmp", path)
     goals = record["curves"]["entropy_goals"]
-    print(f"{layout} seed {seed} alpha {alpha:g}: max {max(goals):.3f}, last {LAST} {np.mean(goals[-LAST:]):.3f} "
-          f"({record['seconds']:.0f} s)", flush=True)
+    print(
+        f"{layout} seed {seed} alpha {alpha:g}: max {max(goals):.3f}, last {LAST} {np.mean(goals[-LAST:]):.3f} "
+        f"({record['seconds']:.0f} s)",
+        flush=True,
+    )
     return record
 
 
 def report(records: list[dict], layouts: list[str], alphas: list[float]) -> list[str]:
-    lines = ["| layout | alpha | seed | max goal entropy | mean of last 5 | meets (>= 0.9, >= 0.85) |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        "| layout | alpha | seed | max goal entropy | mean of last 5 | meets (>= 0.9, >= 0.85) |",
+        "|---|---|---|---|---|---|",
+    ]
     for layout in layouts:
         for alpha in alphas:
             rows = sorted((r for r in records if r["layout"] == layout and r["alpha"] == alpha), key=lambda r: r["seed"])
@@ -90,12 +99,16 @@ def report(records: list[dict], layouts: list[str], alphas: list[float]) -> list
                 goals = r["curves"]["entropy_goals"]
                 top, last = max(goals), float(np.mean(goals[-LAST:]))
                 meets = "yes" if top >= REACH and last >= HOLD else "no"
-                lines.append(f"| {layout} | {alpha:g} | {r['seed']} | {top:.3f} | {last:.3f} | "
-                             f"{meets if alpha != 0 else '(baseline)'} |")
+                lines.append(
+                    f"| {layout} | {alpha:g} | {r['seed']} | {top:.3f} | {last:.3f} | "
+                    f"{meets if alpha != 0 else '(baseline)'} |"
+                )
             if rows:
                 lasts = [float(np.mean(r["curves"]["entropy_goals"][-LAST:])) for r in rows]
-                lines.append(f"| {layout} | {alpha:g} | mean of {len(rows)} | | {np.mean(lasts):.3f} "
-                             f"(min {min(lasts):.3f}, max {max(lasts):.3f}) | |")
+                lines.append(
+                    f"| {layout} | {alpha:g} | mean of {len(rows)} | | {np.mean(lasts):.3f} "
+                    f"(min {min(lasts):.3f}, max {max(lasts):.3f}) | |"
+                )
     return lines
 
 
@@ -107,9 +120,9 @@ def plot(records: list[dict], layouts: list[str], alphas: list[float], path: str
 
     rows = (("entropy_goals", "generated goals"), ("entropy_states", "visited states"))
     fig, axes = plt.subplots(len(rows), len(layouts), figsize=(4.5 * len(layouts), 3.2 * len(rows)), squeeze=False)
-    for (key, what), row in zip(rows, axes):
-        for ax, layout in zip(row, layouts):
-            for alpha, color in zip(alphas, ("tab:red", "tab:blue", "tab:green", "tab:gray")):
+    for (key, what), row in zip(rows, axes, strict=False):
+        for ax, layout in zip(row, layouts, strict=False):
+            for alpha, color in zip(alphas, ("tab:red", "tab:blue", "tab:green", "tab:gray"), strict=False):
                 curves = [r["curves"][key] for r in records if r["layout"] == layout and r["alpha"] == alpha]
                 if not curves:
                     continue
@@ -145,18 +158,24 @@ def main(argv: list[str] | None = None) -> None:
     # Seed-major: a stopped grid has every layout and alpha at the first seeds.
     grid = [(layout, seed, alpha) for seed in args.seeds for layout in args.layouts for alpha in args.alphas]
     if args.report_only:
-        records = [run_one(args.results, *g, args.iterations, overrides) for g in grid
-                   if os.path.isfile(run_path(args.results, *g))]
+        records = [
+            run_one(args.results, *g, args.iterations, overrides) for g in grid if os.path.isfile(run_path(args.results, *g))
+        ]
     else:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             futures = [pool.submit(run_one, args.results, *g, args.iterations, overrides) for g in grid]
             records = [r for r in (f.result() for f in futures) if r is not None]
     defaults = dataclasses.asdict(OracleConfig())
-    lines = [f"Command: `{command_line(argv)}`", "",
-             f"Oracle defaults: uniform_fraction {overrides.get('uniform_fraction', defaults['uniform_fraction'])}, "
-             f"max_weight_ratio {defaults['max_weight_ratio']}, N {defaults['n_importance_samples']}, "
-             f"{defaults['vae_batches']} batches of {defaults['batch_size']} per iteration; "
-             f"{len(records)} of {len(grid)} runs finished", "", *report(records, args.layouts, args.alphas)]
+    lines = [
+        f"Command: `{command_line(argv)}`",
+        "",
+        f"Oracle defaults: uniform_fraction {overrides.get('uniform_fraction', defaults['uniform_fraction'])}, "
+        f"max_weight_ratio {defaults['max_weight_ratio']}, N {defaults['n_importance_samples']}, "
+        f"{defaults['vae_batches']} batches of {defaults['batch_size']} per iteration; "
+        f"{len(records)} of {len(grid)} runs finished",
+        "",
+        *report(records, args.layouts, args.alphas),
+    ]
     emit(lines, args)
     if records:
         plot(records, args.layouts, args.alphas, os.path.join(args.results, "oracle_layouts.png"))

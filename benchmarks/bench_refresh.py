@@ -30,8 +30,8 @@ import platform
 import time
 
 import numpy as np
-from _report import add_output_args, command_line, emit
 import torch as th
+from _report import add_output_args, command_line, emit
 
 EP_LEN = 100
 
@@ -53,8 +53,7 @@ def real_frames(n: int, seed: int = 0) -> np.ndarray:
     return np.stack(out[:n])
 
 
-def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int, seed: int = 0,
-                precision: str = "float32"):
+def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int, seed: int = 0, precision: str = "float32"):
     from gymnasium import spaces
 
     from sb3_skewfit.buffers import LatentSkewFitReplayBuffer
@@ -64,8 +63,16 @@ def fill_buffer(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int
     obs_space = spaces.Dict({"observation": latent, "achieved_goal": latent, "desired_goal": latent})
     act_space = spaces.Box(-1, 1, shape=(3,), dtype=np.float32)
     buffer = LatentSkewFitReplayBuffer(
-        n_frames, obs_space, act_space, env=None, device="cpu", frame_shape=base.shape[1:],
-        alpha=-1.0, n_importance_samples=n_samples, log_prob_precision=precision, episode_frames_capacity=2 * (n_frames // EP_LEN) + 4,
+        n_frames,
+        obs_space,
+        act_space,
+        env=None,
+        device="cpu",
+        frame_shape=base.shape[1:],
+        alpha=-1.0,
+        n_importance_samples=n_samples,
+        log_prob_precision=precision,
+        episode_frames_capacity=2 * (n_frames // EP_LEN) + 4,
     )
 
     def noisy() -> np.ndarray:
@@ -145,8 +152,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--real-frames", type=int, default=200, help="rendered VisualDoor frames repeated with noise")
     parser.add_argument("--n-samples", type=int, default=10, help="N of the IWAE estimate (App. C.1: 10)")
     parser.add_argument("--latent-dim", type=int, default=16)
-    parser.add_argument("--train-batches", type=int, default=300,
-                        help="VAE batches of 64 on the rendered frames before timing (0: untrained)")
+    parser.add_argument(
+        "--train-batches", type=int, default=300, help="VAE batches of 64 on the rendered frames before timing (0: untrained)"
+    )
     parser.add_argument("--repeats", type=int, default=2, help="timed runs of each; the best is reported")
     parser.add_argument("--threads", type=int, default=1)
     add_output_args(parser)
@@ -165,7 +173,7 @@ def main(argv: list[str] | None = None) -> None:
     b, e = np.unravel_index(buffer.valid_slots(), buffer.ep_length.shape)
 
     precisions = ("float32", "bfloat16")
-    times: dict[str, list[float]] = {p: [] for p in precisions + ("naive",)}
+    times: dict[str, list[float]] = {p: [] for p in (*precisions, "naive")}
     log_q: dict[str, np.ndarray] = {}
     for _ in range(args.repeats):
         for precision in precisions:
@@ -191,16 +199,18 @@ def main(argv: list[str] | None = None) -> None:
 
     scale = 1e5 / n_states
     rows = [
-        ("ours, `log_prob_precision=\"float32\"`", best["float32"]),
-        ("ours, `log_prob_precision=\"bfloat16\"`", best["bfloat16"]),
+        ('ours, `log_prob_precision="float32"`', best["float32"]),
+        ('ours, `log_prob_precision="bfloat16"`', best["bfloat16"]),
         ("naive: 2019 loop (float64, chunks of 512, loop over N)", best["naive"]),
     ]
     lines = [
-        f"# Refresh of a latent frame buffer: {n_states:,} states (encode + IWAE N = {args.n_samples}), ConvVAE latent {args.latent_dim}",
+        f"# Refresh of a latent frame buffer: {n_states:,} states (encode + IWAE N = {args.n_samples}), "
+        f"ConvVAE latent {args.latent_dim}",
         "",
         f"Command: `{command_line(argv)}`",
         "",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, torch threads {args.threads}, "
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores visible, "
+        f"torch threads {args.threads}, "
         f"torch {th.__version__}, Python {platform.python_version()}, native bfloat16: {native_bfloat16('cpu')} (CPU).",
         "",
         f"Fill: {args.real_frames} rendered VisualDoor frames repeated with +-8 grey-level noise, episodes of {EP_LEN} steps "

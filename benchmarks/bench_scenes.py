@@ -19,13 +19,12 @@ import argparse
 import platform
 import time
 
+import gymnasium as gym
+import numpy as np
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
 import sb3_skewfit.envs  # noqa: F401  (registers the envs, sets MUJOCO_GL=egl)
-
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv  # noqa: E402
-
-from sb3_skewfit.envs.image_goal import get_image_goal_wrapper  # noqa: E402
+from sb3_skewfit.envs.image_goal import get_image_goal_wrapper
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
 THIRD_PARTY_IDS = ["SkewFit/VisualFetchPush-v0", "SkewFit/VisualFetchPickAndPlace-v0"]
@@ -59,7 +58,7 @@ def component_times(env_id: str, n: int, repeats: int, seed: int) -> dict[str, f
     env.reset(seed=seed)
     base, adapter = wrapper.env, wrapper.adapter
     rng = np.random.default_rng(seed)
-    actions = rng.uniform(-1, 1, size=(n,) + base.action_space.shape).astype(np.float32)
+    actions = rng.uniform(-1, 1, size=(n, *base.action_space.shape)).astype(np.float32)
     best = {"step_ms": np.inf, "render_ms": np.inf, "goal_image_ms": np.inf}
     for _ in range(repeats):
         t = time.perf_counter()
@@ -85,11 +84,11 @@ def vec_env_rate(vec_env, steps: int, repeats: int, seed: int) -> float:
     vec_env.seed(seed)
     vec_env.reset()
     rng = np.random.default_rng(seed)
-    shape = (vec_env.num_envs,) + vec_env.action_space.shape
+    shape = (vec_env.num_envs, *vec_env.action_space.shape)
     n_calls = max(steps // vec_env.num_envs, 1)
     best = 0.0
     for _ in range(repeats):
-        actions = rng.uniform(-1, 1, size=(n_calls,) + shape).astype(np.float32)
+        actions = rng.uniform(-1, 1, size=(n_calls, *shape)).astype(np.float32)
         t = time.perf_counter()
         for a in actions:
             vec_env.step(a)

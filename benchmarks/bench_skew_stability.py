@@ -69,10 +69,18 @@ def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance
     )
     # The values of the SkewFit/FourRooms-v0 entry of zoo_configs/sac.yml.
     model = SAC(
-        "MultiInputPolicy", env, learning_rate=1e-3, gamma=0.95, target_entropy=-6.0, batch_size=256,
-        buffer_size=100_000, learning_starts=1000, seed=seed,
+        "MultiInputPolicy",
+        env,
+        learning_rate=1e-3,
+        gamma=0.95,
+        target_entropy=-6.0,
+        batch_size=256,
+        buffer_size=100_000,
+        learning_starts=1000,
+        seed=seed,
         policy_kwargs=dict(net_arch=[256, 256], features_extractor_class=BoundedCombinedExtractor),
-        replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-1.0),
     )
     fraction = MODES[mode]
     schedule = state_schedule(fraction)
@@ -100,13 +108,23 @@ def run_point_maze(mode: str, seed: int, steps: int) -> dict:
         make_vec_env("PointMaze_UMaze-v3", seed=seed, env_kwargs=dict(max_episode_steps=100)), source="skewed"
     )
     model = SAC(
-        "MultiInputPolicy", env, learning_rate=1e-3, gamma=0.95, batch_size=256, buffer_size=100_000,
-        learning_starts=1000, seed=seed, policy_kwargs=dict(net_arch=[256, 256]),
-        replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=dict(alpha=-1.0),
+        "MultiInputPolicy",
+        env,
+        learning_rate=1e-3,
+        gamma=0.95,
+        batch_size=256,
+        buffer_size=100_000,
+        learning_starts=1000,
+        seed=seed,
+        policy_kwargs=dict(net_arch=[256, 256]),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-1.0),
     )
     schedule = state_schedule(MODES[mode])
-    callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(
-        latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1, input_low=[-2.0, -2.0], input_high=[2.0, 2.0]))
+    callback = VAETrainingCallback(
+        schedule=schedule,
+        vae_kwargs=dict(latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1, input_low=[-2.0, -2.0], input_high=[2.0, 2.0]),
+    )
     start = time.time()
     model.learn(steps, callback=callback)
     history = skewed_history(callback)
@@ -127,28 +145,51 @@ def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int 
 
     th.set_num_threads(1)
     th.manual_seed(seed)
-    env = LatentGoalVecEnv(make_vec_env("SkewFit/VisualDoor-v0", seed=seed), latent_dim=16, beta=1.0,
-                           source="skewed", device="cpu", seed=seed)
+    env = LatentGoalVecEnv(
+        make_vec_env("SkewFit/VisualDoor-v0", seed=seed), latent_dim=16, beta=1.0, source="skewed", device="cpu", seed=seed
+    )
     model = SAC(
-        "MultiInputPolicy", env, learning_rate=1e-3, tau=0.001, gamma=0.99, batch_size=128, gradient_steps=1,
-        buffer_size=20_000, learning_starts=1000, seed=seed, device="cpu", policy_kwargs=dict(net_arch=[400, 300]),
+        "MultiInputPolicy",
+        env,
+        learning_rate=1e-3,
+        tau=0.001,
+        gamma=0.99,
+        batch_size=128,
+        gradient_steps=1,
+        buffer_size=20_000,
+        learning_starts=1000,
+        seed=seed,
+        device="cpu",
+        policy_kwargs=dict(net_arch=[400, 300]),
         replay_buffer_class=LatentSkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3,
-                                  skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision="auto",
-                                  n_importance_samples=n_importance_samples),
+        replay_buffer_kwargs=dict(
+            alpha=-0.5,
+            rollout_goal_fraction=0.2,
+            future_goal_fraction=0.3,
+            skewed_goal_fraction=0.5,
+            prior_goal_fraction=0.0,
+            log_prob_precision="auto",
+            n_importance_samples=n_importance_samples,
+        ),
     )
     schedule = [
         {"until": 2000, "every": 500, "batches": 200, "skew": False},
         {"until": None, "every": 500, "batches": 100, "skew": True, "uniform_fraction": MODES[mode]},
     ]
-    callback = VAETrainingCallback(schedule=schedule, batch_size=32, start_step=1000, model_class="conv",
-                                   device="cpu", log_images=0)
+    callback = VAETrainingCallback(
+        schedule=schedule, batch_size=32, start_step=1000, model_class="conv", device="cpu", log_images=0
+    )
     start = time.time()
     model.learn(steps, callback=callback)
     history = skewed_history(callback)
     env.close()
-    return {"mode": mode, "seed": seed, "n_importance_samples": n_importance_samples, "history": history,
-            "time_s": time.time() - start}
+    return {
+        "mode": mode,
+        "seed": seed,
+        "n_importance_samples": n_importance_samples,
+        "history": history,
+        "time_s": time.time() - start,
+    }
 
 
 def main() -> None:
@@ -165,15 +206,27 @@ def main() -> None:
     args.out = args.out or f"benchmarks/results/skew_stability_{args.task}{suffix}.json"
     runs = [(m, s) for m in args.modes for s in args.seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(run, *zip(*runs), [args.steps] * len(runs), [args.task] * len(runs),
-                                [args.n_importance_samples] * len(runs)))
+        results = list(
+            pool.map(
+                run,
+                *zip(*runs, strict=False),
+                [args.steps] * len(runs),
+                [args.task] * len(runs),
+                [args.n_importance_samples] * len(runs),
+            )
+        )
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
-    env_id = {"four_rooms": "SkewFit/FourRooms-v0", "point_maze": "PointMaze_UMaze-v3",
-              "visual_door": f"SkewFit/VisualDoor-v0#cpu, N = {args.n_importance_samples}"}[args.task]
-    print(f"SAC + Skew-Fit on {env_id}, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
-          "mean over updates and seeds (min - max over updates)\n")
+    env_id = {
+        "four_rooms": "SkewFit/FourRooms-v0",
+        "point_maze": "PointMaze_UMaze-v3",
+        "visual_door": f"SkewFit/VisualDoor-v0#cpu, N = {args.n_importance_samples}",
+    }[args.task]
+    print(
+        f"SAC + Skew-Fit on {env_id}, {args.steps} steps, seeds {args.seeds}: skewed VAE updates, "
+        "mean over updates and seeds (min - max over updates)\n"
+    )
     print("| VAE training after the MLE phase | " + " | ".join(k.split("/")[1] for k in KEYS) + " |")
     print("|---|" + "---|" * len(KEYS))
     for mode in args.modes:

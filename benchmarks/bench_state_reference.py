@@ -18,8 +18,7 @@ import time
 import numpy as np
 import torch as th
 
-METRIC = {"SkewFit/Door-v0": "angle_difference", "SkewFit/Pusher-v0": "puck_distance",
-          "SkewFit/Pickup-v0": "object_distance"}
+METRIC = {"SkewFit/Door-v0": "angle_difference", "SkewFit/Pusher-v0": "puck_distance", "SkewFit/Pickup-v0": "object_distance"}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -38,10 +37,17 @@ def main(argv: list[str] | None = None) -> None:
     th.set_num_threads(1)
     metric = METRIC[args.env]
     model = SAC(
-        "MultiInputPolicy", gym.make(args.env), replay_buffer_class=HerReplayBuffer,
+        "MultiInputPolicy",
+        gym.make(args.env),
+        replay_buffer_class=HerReplayBuffer,
         replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-        batch_size=128, learning_starts=1000, learning_rate=1e-3, tau=0.005,
-        policy_kwargs=dict(net_arch=[256, 256]), seed=args.seed, verbose=0,
+        batch_size=128,
+        learning_starts=1000,
+        learning_rate=1e-3,
+        tau=0.005,
+        policy_kwargs=dict(net_arch=[256, 256]),
+        seed=args.seed,
+        verbose=0,
     )
     eval_env = gym.make(args.env)
     horizon = eval_env.spec.max_episode_steps

@@ -50,19 +50,35 @@ def run(kind: str, steps: int, learning_starts: int, seed: int) -> dict[str, flo
     else:
         fractions = dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, alpha=0.0)
     model = SAC(
-        "MultiInputPolicy", env, replay_buffer_class=LatentSkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(prior_goal_fraction=0.0, n_importance_samples=4,
-                                  log_prob_precision="auto", **fractions),
-        buffer_size=max(steps, 1000), batch_size=128, gradient_steps=1, learning_starts=learning_starts,
-        learning_rate=1e-3, tau=0.001, policy_kwargs=dict(net_arch=[400, 300]), seed=seed, device="cpu",
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(prior_goal_fraction=0.0, n_importance_samples=4, log_prob_precision="auto", **fractions),
+        buffer_size=max(steps, 1000),
+        batch_size=128,
+        gradient_steps=1,
+        learning_starts=learning_starts,
+        learning_rate=1e-3,
+        tau=0.001,
+        policy_kwargs=dict(net_arch=[400, 300]),
+        seed=seed,
+        device="cpu",
     )
     callbacks = []
     if skewfit:
-        callbacks.append(VAETrainingCallback(
-            schedule=[{"until": 1000, "every": 500, "batches": 100, "skew": False},
-                      {"until": None, "every": 500, "batches": 50, "skew": True}],
-            batch_size=32, start_step=learning_starts, model_class="conv", device="cpu", log_images=0,
-        ))
+        callbacks.append(
+            VAETrainingCallback(
+                schedule=[
+                    {"until": 1000, "every": 500, "batches": 100, "skew": False},
+                    {"until": None, "every": 500, "batches": 50, "skew": True},
+                ],
+                batch_size=32,
+                start_step=learning_starts,
+                model_class="conv",
+                device="cpu",
+                log_images=0,
+            )
+        )
     start = time.perf_counter()
     model.learn(steps, callback=callbacks)
     wall = time.perf_counter() - start

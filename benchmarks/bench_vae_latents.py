@@ -26,8 +26,8 @@ import platform
 import time
 
 import numpy as np
-from _report import add_output_args, command_line, emit
 import torch as th
+from _report import add_output_args, command_line, emit
 
 STATE_NAMES = ("hand x", "hand y", "hand z", "door angle")
 
@@ -114,7 +114,8 @@ def main(argv: list[str] | None = None) -> None:
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (1 thread, CPU). "
         f"Door open (> 0.05 rad) in {opened:.0%} of the frames.",
         "",
-        "| loss : beta | KL, nats | active latents | recon MSE | R^2 " + " / ".join(STATE_NAMES)
+        "| loss : beta | KL, nats | active latents | recon MSE | R^2 "
+        + " / ".join(STATE_NAMES)
         + " | log q std, nats | ESS fraction alpha -0.5 / -1 | s |",
         "|---|---:|---:|---:|---|---:|---|---:|",
     ]

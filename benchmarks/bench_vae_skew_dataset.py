@@ -40,7 +40,7 @@ import numpy as np
 import torch as th
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from _report import add_output_args, command_line, emit  # noqa: E402
+from _report import add_output_args, command_line, emit
 
 OPEN_ANGLE = 0.05  # rad: a frame shows an open door above this
 
@@ -48,9 +48,9 @@ OPEN_ANGLE = 0.05  # rad: a frame shows an open door above this
 def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> dict[str, np.ndarray]:
     """Random-policy frames (imbalanced) and uniform goal images (train, test), with door angles."""
     import gymnasium as gym
+    from bench_vae_latents import door_frames
 
     import sb3_skewfit.envs  # noqa: F401
-    from bench_vae_latents import door_frames
     from sb3_skewfit.envs.goal_sets import generate_goal_set
 
     frames, states = door_frames(n_imbalanced, seed)
@@ -59,9 +59,12 @@ def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> d
     test = generate_goal_set(env, n_test, seed=seed + 2000)
     env.close()
     return {
-        "imbalanced": frames, "imbalanced_angle": states[:, 3],
-        "uniform": train.images, "uniform_angle": train.states[:, 3],
-        "test": test.images, "test_angle": test.states[:, 3],
+        "imbalanced": frames,
+        "imbalanced_angle": states[:, 3],
+        "uniform": train.images,
+        "uniform_angle": train.states[:, 3],
+        "test": test.images,
+        "test_angle": test.states[:, 3],
     }
 
 
@@ -80,8 +83,19 @@ def skew_probabilities(vae, data: th.Tensor, alpha: float) -> np.ndarray:
     return skew_weights(log_q, alpha)
 
 
-def train(vae, data: th.Tensor, batches: int, method: str, alpha: float, refresh_every: int, rng: np.random.Generator,
-          record_last: int = 0, batch_size: int = 64, optimizer=None, warmup: bool = True) -> dict[str, float]:
+def train(
+    vae,
+    data: th.Tensor,
+    batches: int,
+    method: str,
+    alpha: float,
+    refresh_every: int,
+    rng: np.random.Generator,
+    record_last: int = 0,
+    batch_size: int = 64,
+    optimizer=None,
+    warmup: bool = True,
+) -> dict[str, float]:
     """Train ``vae`` on ``data`` by ``mle``, ``sir`` or ``is``; the gradient variance of the last ``record_last`` batches."""
     optimizer = optimizer or th.optim.Adam(vae.parameters(), lr=1e-3)
     n = len(data)
@@ -128,12 +142,19 @@ def nll(vae, images: np.ndarray, n_samples: int) -> np.ndarray:
 TABLE1 = {
     "mle_uniform": ("MLE on uniform (oracle)", "uniform", "mle"),
     "skewfit_imbalanced": ("Skew-Fit on imbalanced", "imbalanced", "sir"),
-    "skewfit_mix_imbalanced": ("Skew-Fit on imbalanced, batches half uniform (Alg. 2 l. 29-30, the package's default)",
-                               "imbalanced", "mix"),
+    "skewfit_mix_imbalanced": (
+        "Skew-Fit on imbalanced, batches half uniform (Alg. 2 l. 29-30, the package's default)",
+        "imbalanced",
+        "mix",
+    ),
     "mle_imbalanced": ("MLE on imbalanced", "imbalanced", "mle"),
 }
-PAPER_TABLE1 = {"mle_uniform": 20175.4, "skewfit_imbalanced": 20175.9, "skewfit_mix_imbalanced": "-",
-                "mle_imbalanced": 20178.03}
+PAPER_TABLE1 = {
+    "mle_uniform": 20175.4,
+    "skewfit_imbalanced": 20175.9,
+    "skewfit_mix_imbalanced": "-",
+    "mle_imbalanced": 20178.03,
+}
 
 
 def table1_run(key: str, seed: int, data: dict[str, np.ndarray], args_dict: dict) -> dict:
@@ -145,16 +166,25 @@ def table1_run(key: str, seed: int, data: dict[str, np.ndarray], args_dict: dict
     _, dataset, method = TABLE1[key]
     vae = ConvVAE(latent_dim=16, beta=1.0)
     start = time.perf_counter()
-    stats = train(vae, th.as_tensor(data[dataset]), args_dict["batches"], method, args_dict["alpha"],
-                  args_dict["refresh_every"], rng)
+    stats = train(
+        vae, th.as_tensor(data[dataset]), args_dict["batches"], method, args_dict["alpha"], args_dict["refresh_every"], rng
+    )
     test_nll = nll(vae, data["test"], args_dict["eval_samples"])
     is_open = data["test_angle"] > OPEN_ANGLE
     samples = goal_samples(vae, 256, seed)
     angles = nearest_angles(samples, data["uniform"], data["uniform_angle"])
-    return {"key": key, "seed": seed, "nll": float(test_nll.mean()), "nll_open": float(test_nll[is_open].mean()),
-            "nll_closed": float(test_nll[~is_open].mean()), "seconds": time.perf_counter() - start,
-            "sample_angle_std": float(angles.std()), "sample_open_fraction": float((angles > OPEN_ANGLE).mean()),
-            "samples": samples[:10].tolist(), **stats}
+    return {
+        "key": key,
+        "seed": seed,
+        "nll": float(test_nll.mean()),
+        "nll_open": float(test_nll[is_open].mean()),
+        "nll_closed": float(test_nll[~is_open].mean()),
+        "seconds": time.perf_counter() - start,
+        "sample_angle_std": float(angles.std()),
+        "sample_open_fraction": float((angles > OPEN_ANGLE).mean()),
+        "samples": samples[:10].tolist(),
+        **stats,
+    }
 
 
 def goal_samples(vae, n: int, seed: int) -> np.ndarray:
@@ -180,12 +210,14 @@ def table1(args) -> list[str]:
     if os.path.isfile(json_path):
         with open(json_path) as f:
             earlier = json.load(f)
-        same = all(earlier["args"].get(k) == getattr(args, k) for k in ("batches", "alpha", "refresh_every", "imbalanced",
-                                                                        "uniform", "test", "eval_samples"))
+        same = all(
+            earlier["args"].get(k) == getattr(args, k)
+            for k in ("batches", "alpha", "refresh_every", "imbalanced", "uniform", "test", "eval_samples")
+        )
         kept = [r for r in earlier["results"] if same and r["key"] not in args.methods and r["seed"] in args.seeds]
     runs = [(k, s) for s in args.seeds for k in args.methods]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = kept + list(pool.map(table1_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs)))
+        results = kept + list(pool.map(table1_run, *zip(*runs, strict=False), [data] * len(runs), [vars(args)] * len(runs)))
     open_frac = float((data["imbalanced_angle"] > OPEN_ANGLE).mean())
     lines = [
         "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
@@ -209,9 +241,12 @@ def table1(args) -> list[str]:
     by_vae = {key: rs for key, rs in by_vae.items() if rs}  # the VAEs this file has results for
     for key, rs in by_vae.items():
         label = TABLE1[key][0]
-        cell = lambda k: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
-        lines.append(f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
-                     + ", ".join(f"{r['nll']:.1f}" for r in rs) + f" | {PAPER_TABLE1[key]} |")
+        cell = lambda k, rs=rs: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
+        lines.append(
+            f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
+            + ", ".join(f"{r['nll']:.1f}" for r in rs)
+            + f" | {PAPER_TABLE1[key]} |"
+        )
     lines += [
         "",
         "Goals each VAE proposes (App. B.3, Fig. 12 on this dataset): 256 decoded prior samples z ~ N(0, I) per VAE, "
@@ -222,8 +257,10 @@ def table1(args) -> list[str]:
         "|---|---|---|",
     ]
     for key, rs in by_vae.items():
-        lines.append(f"| {TABLE1[key][0]} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
-                     f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |")
+        lines.append(
+            f"| {TABLE1[key][0]} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
+            f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |"
+        )
     grid_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_goal_samples.png")
     # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
     samples_path = json_path.replace(".json", "_samples.npz")
@@ -234,8 +271,12 @@ def table1(args) -> list[str]:
     np.savez_compressed(samples_path, **samples)
     shown = [k for k in TABLE1 if f"{k}_seed{args.seeds[0]}" in samples]
     save_goal_grid([samples[f"{k}_seed{args.seeds[0]}"] for k in shown], grid_path)
-    lines += ["", f"![Goal samples of seed {args.seeds[0]}, one row per VAE: {'; '.join(TABLE1[k][0] for k in shown)}]"
-              "(../docs/vae_skew_goal_samples.png)", ""]
+    lines += [
+        "",
+        f"![Goal samples of seed {args.seeds[0]}, one row per VAE: {'; '.join(TABLE1[k][0] for k in shown)}]"
+        "(../docs/vae_skew_goal_samples.png)",
+        "",
+    ]
     with open(json_path, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
     return lines
@@ -265,8 +306,17 @@ def fig11_run(method: str, alpha: float, data: dict[str, np.ndarray], args_dict:
     vae = ConvVAE(latent_dim=16, beta=1.0)
     vae.load_state_dict(state)  # the shared MLE-pretrained model
     start = time.perf_counter()
-    stats = train(vae, th.as_tensor(data["imbalanced"]), args_dict["batches"], method, alpha, args_dict["refresh_every"],
-                  rng, record_last=args_dict["epoch"], warmup=False)
+    stats = train(
+        vae,
+        th.as_tensor(data["imbalanced"]),
+        args_dict["batches"],
+        method,
+        alpha,
+        args_dict["refresh_every"],
+        rng,
+        record_last=args_dict["epoch"],
+        warmup=False,
+    )
     return {"method": method, "alpha": alpha, "seconds": time.perf_counter() - start, **stats}
 
 
@@ -277,12 +327,15 @@ def fig11(args) -> list[str]:
     data = datasets(args.imbalanced, 1, 1, seed=0)
     th.manual_seed(args.seed)
     vae = ConvVAE(latent_dim=16, beta=1.0)
-    train(vae, th.as_tensor(data["imbalanced"]), args.pretrain, "mle", 0.0, args.refresh_every, np.random.default_rng(args.seed))
+    train(
+        vae, th.as_tensor(data["imbalanced"]), args.pretrain, "mle", 0.0, args.refresh_every, np.random.default_rng(args.seed)
+    )
     state = {k: v.clone() for k, v in vae.state_dict().items()}
     runs = [("mle", 0.0)] + [(m, a) for a in args.alphas for m in ("sir", "is")]
     with ProcessPoolExecutor(args.jobs) as pool:
-        results = list(pool.map(fig11_run, *zip(*runs), [data] * len(runs), [vars(args)] * len(runs),
-                                [state] * len(runs)))
+        results = list(
+            pool.map(fig11_run, *zip(*runs, strict=False), [data] * len(runs), [vars(args)] * len(runs), [state] * len(runs))
+        )
     mle = results[0]["grad_variance"]
     lines = [
         "# Fig. 11: gradient variance of VAE training on imbalanced Visual Door data (SIR vs IS vs MLE)",
@@ -303,9 +356,11 @@ def fig11(args) -> list[str]:
     ]
     for r in results:
         ratio = r["grad_variance"] / mle if np.isfinite(r["grad_variance"]) else float("inf")
-        lines.append(f"| {FIG11_LABELS[r['method']]} | "
-                     f"{r['alpha'] if r['method'] != 'mle' else '-'} | {r['grad_variance']:.3g} | {ratio:.3g} | "
-                     f"{r['max_weight_ratio']:.3g} |")
+        lines.append(
+            f"| {FIG11_LABELS[r['method']]} | "
+            f"{r['alpha'] if r['method'] != 'mle' else '-'} | {r['grad_variance']:.3g} | {ratio:.3g} | "
+            f"{r['max_weight_ratio']:.3g} |"
+        )
     figure = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_fig11.png")
     plot_fig11(results, figure)
     lines += ["", "![Gradient variance against alpha](../docs/vae_skew_fig11.png)", ""]
@@ -349,8 +404,13 @@ def main(argv: list[str] | None = None) -> None:
     t1.add_argument("--uniform", type=int, default=3000)
     t1.add_argument("--test", type=int, default=1000)
     t1.add_argument("--eval-samples", type=int, default=100)
-    t1.add_argument("--methods", nargs="+", choices=list(TABLE1), default=list(TABLE1),
-                    help="VAEs to train; the others' results are kept from an earlier run with the same settings")
+    t1.add_argument(
+        "--methods",
+        nargs="+",
+        choices=list(TABLE1),
+        default=list(TABLE1),
+        help="VAEs to train; the others' results are kept from an earlier run with the same settings",
+    )
     t1.add_argument("--jobs", type=int, default=2)
     f11 = sub.add_parser("fig11", help="Fig. 11: gradient variance of SIR, IS and MLE")
     f11.add_argument("--alphas", type=float, nargs="+", default=[-0.25, -0.5, -1.0, -1.5, -2.0])

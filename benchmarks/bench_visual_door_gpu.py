@@ -40,10 +40,35 @@ def main() -> None:
     name = args.variant or "skewfit"
     log_dir = os.path.join(args.out, f"{name}_seed{args.seed}")
     os.makedirs(log_dir, exist_ok=True)
-    cmd = [sys.executable, "-m", "sb3_skewfit.cli", "train", "--algo", "sac", "--env", "SkewFit/VisualDoor-v0",
-           "-n", str(args.steps), "--seed", str(args.seed), "-f", log_dir, "--device", args.device,
-           "--eval-freq", str(args.eval_freq), "--eval-episodes", str(args.eval_episodes),
-           "--final-eval-episodes", "0", "--no-progress", "--verbose", "1", "--log-interval", "10"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sb3_skewfit.cli",
+        "train",
+        "--algo",
+        "sac",
+        "--env",
+        "SkewFit/VisualDoor-v0",
+        "-n",
+        str(args.steps),
+        "--seed",
+        str(args.seed),
+        "-f",
+        log_dir,
+        "--device",
+        args.device,
+        "--eval-freq",
+        str(args.eval_freq),
+        "--eval-episodes",
+        str(args.eval_episodes),
+        "--final-eval-episodes",
+        "0",
+        "--no-progress",
+        "--verbose",
+        "1",
+        "--log-interval",
+        "10",
+    ]
     if args.variant:
         cmd += ["--variant", args.variant]
     if args.params:
@@ -72,8 +97,13 @@ def main() -> None:
     after = lengths > args.learning_starts  # steps/s once the networks train
     rate = float((lengths[after][-1] - lengths[after][0]) / (times[after][-1] - times[after][0])) if after.sum() > 1 else None
     result = {
-        "command": " ".join(cmd), "device": args.device, "wall_s": wall, "env_steps": reached,
-        "env_steps_per_s_training": rate, "curve_steps": steps, "final_angle_difference": angle,
+        "command": " ".join(cmd),
+        "device": args.device,
+        "wall_s": wall,
+        "env_steps": reached,
+        "env_steps_per_s_training": rate,
+        "curve_steps": steps,
+        "final_angle_difference": angle,
     }
     with open(os.path.join(args.out, f"{name}_seed{args.seed}.json"), "w") as f:
         json.dump(result, f, indent=1)

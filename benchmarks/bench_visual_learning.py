@@ -30,10 +30,34 @@ METRIC = {
 def train(args, variant: str, seed: int) -> str:
     log_dir = os.path.join(args.out, variant, f"seed{seed}")
     os.makedirs(log_dir, exist_ok=True)
-    cmd = [sys.executable, "-m", "sb3_skewfit.cli", "train", "--algo", args.algo, "--env", args.env,
-           "--variant", variant, "-n", str(args.steps), "--seed", str(seed), "-f", log_dir,
-           "--eval-freq", str(args.eval_freq), "--eval-episodes", str(args.eval_episodes),
-           "--num-threads", "1", "--verbose", "0", "--log-interval", "-2"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sb3_skewfit.cli",
+        "train",
+        "--algo",
+        args.algo,
+        "--env",
+        args.env,
+        "--variant",
+        variant,
+        "-n",
+        str(args.steps),
+        "--seed",
+        str(seed),
+        "-f",
+        log_dir,
+        "--eval-freq",
+        str(args.eval_freq),
+        "--eval-episodes",
+        str(args.eval_episodes),
+        "--num-threads",
+        "1",
+        "--verbose",
+        "0",
+        "--log-interval",
+        "-2",
+    ]
     start = time.time()
     with open(os.path.join(log_dir, "train.log"), "w") as log:
         subprocess.run(cmd, check=True, stdout=log, stderr=subprocess.STDOUT)
@@ -68,8 +92,22 @@ def main() -> None:
             finals.append((int(steps[-1]), float(values[-1])))
         table[v] = finals
     png = os.path.join(args.out, f"{args.env.split('/')[-1]}_{metric}.png")
-    subprocess.run([sys.executable, "-m", "sb3_skewfit.cli", "plot", *[os.path.join(args.out, v) for v in args.variants],
-                    "--metric", metric, "--title", f"{args.env} ({args.algo})", "-o", png], check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sb3_skewfit.cli",
+            "plot",
+            *[os.path.join(args.out, v) for v in args.variants],
+            "--metric",
+            metric,
+            "--title",
+            f"{args.env} ({args.algo})",
+            "-o",
+            png,
+        ],
+        check=True,
+    )
     with open(os.path.join(args.out, "results.json"), "w") as f:
         json.dump({"args": vars(args), "final": table, "wall_time_s": time.time() - start}, f, indent=2)
     print(f"\n{args.env}, {args.algo}, {args.steps} steps, {metric} at the last evaluation (deterministic policy)\n")

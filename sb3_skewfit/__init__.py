@@ -16,17 +16,16 @@ from typing import TYPE_CHECKING, Any
 # imported anywhere). A user's own choice is kept.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-from sb3_skewfit.version import __version__  # noqa: E402
-
 # ``import sb3_skewfit`` registers the SkewFit/ envs, as ``import gymnasium_robotics`` does (so
 # ``gym.register_envs(sb3_skewfit)`` works); registration imports only gymnasium, not torch or SB3.
-import sb3_skewfit.envs  # noqa: E402,F401
+import sb3_skewfit.envs  # noqa: F401
+from sb3_skewfit.version import __version__
 
 if TYPE_CHECKING:  # the lazy exports below, for type checkers and IDEs
-    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
-    from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
-    from sb3_skewfit.vae import ConvVAE, MlpVAE, load_vae, save_vae
-    from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer  # noqa: F401
+    from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback  # noqa: F401
+    from sb3_skewfit.vae import ConvVAE, MlpVAE, load_vae, save_vae  # noqa: F401
+    from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv  # noqa: F401
 
 # Public names, imported on first use so that registering the envs (``import sb3_skewfit.envs``,
 # e.g. in SubprocVecEnv workers) does not import torch and SB3.

@@ -1,6 +1,7 @@
 """``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
-``sweep`` (many ``train`` runs, resumable, locally or on Ray: :mod:`sb3_skewfit.sweep`), ``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the
-Four Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
+``sweep`` (many ``train`` runs, resumable, locally or on Ray: :mod:`sb3_skewfit.sweep`),
+``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the Four
+Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
 runs rl_zoo3's training with ``zoo_configs/<algo>.yml``, with a progress bar (``--no-progress``
@@ -95,7 +96,9 @@ def cmd_train(argv: list[str]) -> None:
         print(note)
         rest = [*rest, "-i", model_path]
     if args.n_timesteps == 0 or args.n_timesteps < -1:
-        raise CLIError(f"-n must be a number of env steps >= 1 (or left out for the config's n_timesteps), got {args.n_timesteps}")
+        raise CLIError(
+            f"-n must be a number of env steps >= 1 (or left out for the config's n_timesteps), got {args.n_timesteps}"
+        )
     if args.n_timesteps != -1:
         rest = [*rest, "-n", str(args.n_timesteps)]
     if args.final_eval_episodes < 0:
@@ -124,7 +127,10 @@ def cmd_train(argv: list[str]) -> None:
     rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]
     rl_zoo3.train.ExperimentManager = make_experiment_manager(args.variant, args.final_eval_episodes, args.keep_checkpoints)
     _save_on_sigterm()
-    sys.argv = ["sb3_skewfit train", *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo")]
+    sys.argv = [
+        "sb3_skewfit train",
+        *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo"),
+    ]
     rl_zoo3.train.train()
 
 
@@ -139,7 +145,9 @@ def _check_optimize_dependencies(rest: list[str]) -> None:
         raise CLIError("--optimize writes its report with pandas: pip install 'sb3_skewfit[optimize]'")
     storage = next((rest[i + 1] for i, a in enumerate(rest[:-1]) if a == "--storage"), "")
     if storage.startswith("postgresql") and importlib.util.find_spec("psycopg") is None:
-        raise CLIError(f"--storage {storage.split('@')[-1]}: PostgreSQL storage needs psycopg: pip install 'sb3_skewfit[optimize]'")
+        raise CLIError(
+            f"--storage {storage.split('@')[-1]}: PostgreSQL storage needs psycopg: pip install 'sb3_skewfit[optimize]'"
+        )
 
 
 def _save_on_sigterm() -> None:
@@ -239,18 +247,33 @@ def cmd_record_video(argv: list[str]) -> None:
         env_kwargs = holder.env_kwargs
     try:
         name_prefix, model_path, log_path = get_model_path(
-            args.exp_id, args.folder, args.algo, EnvironmentName(args.env),
-            args.load_best, args.load_checkpoint, args.load_last_checkpoint,
+            args.exp_id,
+            args.folder,
+            args.algo,
+            EnvironmentName(args.env),
+            args.load_best,
+            args.load_checkpoint,
+            args.load_last_checkpoint,
         )
     except (AssertionError, ValueError) as e:
-        raise CLIError(str(e).strip().splitlines()[0] if str(e).strip() else f"no trained {args.algo} model for {args.env}") from None
+        raise CLIError(
+            str(e).strip().splitlines()[0] if str(e).strip() else f"no trained {args.algo} model for {args.env}"
+        ) from None
     vae_path = find_vae_checkpoint(model_path, required=False)
     if vae_path is None:
         raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
     output = args.output or os.path.join(log_path, "videos", f"{name_prefix}.mp4")
     result = record_video(
-        model_path, args.env, output, algo=args.algo, n_episodes=args.n_episodes, env_kwargs=env_kwargs,
-        scale=args.scale, fps=args.fps, seed=args.seed, vae_path=vae_path,
+        model_path,
+        args.env,
+        output,
+        algo=args.algo,
+        n_episodes=args.n_episodes,
+        env_kwargs=env_kwargs,
+        scale=args.scale,
+        fps=args.fps,
+        seed=args.seed,
+        vae_path=vae_path,
     )
     metrics = ", ".join(
         f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"
@@ -323,8 +346,10 @@ def main(argv: list[str] | None = None) -> None:
             raise
         message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         if isinstance(e, (NameError, SyntaxError)):
-            message += (" (in a -params or config value: a misspelt class name, or a string without quotes;"
-                        " values are Python expressions: numbers, 'quoted strings', dict(...))")
+            message += (
+                " (in a -params or config value: a misspelt class name, or a string without quotes;"
+                " values are Python expressions: numbers, 'quoted strings', dict(...))"
+            )
         elif isinstance(e, (AttributeError, ImportError)):
             message += " (check the class and module names in the config and -params)"
         print(f"sb3_skewfit {command}: error: {message} (set SB3_SKEWFIT_DEBUG=1 for the traceback)", file=sys.stderr)

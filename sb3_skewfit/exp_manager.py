@@ -11,7 +11,9 @@ from typing import Any
 from sb3_skewfit.zoo_config import CLIError, apply_dotted_params, config_entries, load_config, variant_key
 
 
-def make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, keep_checkpoints: int | None = None):
+def make_experiment_manager(  # noqa: C901  (one class of small overrides, counted as one function)
+    variant: str | None, final_eval_episodes: int = 0, keep_checkpoints: int | None = None
+):
     """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer, VAE saving and
     a final evaluation on the env's own goals (``final_eval_episodes`` > 0)."""
     import rl_zoo3.exp_manager as exp_manager_module
@@ -22,7 +24,7 @@ def make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, k
     import sb3_skewfit
     import sb3_skewfit.buffers
     import sb3_skewfit.callbacks
-    import sb3_skewfit.policies  # noqa: F401  (policy_kwargs strings name its extractor)
+    import sb3_skewfit.policies
     from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
@@ -86,9 +88,14 @@ def make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, k
                     # Complete sets (model, buffer, VAE, VecNormalize, then a marker), each file atomic;
                     # the zoo saves the buffer only at the end: keep one per checkpoint, to resume from it.
                     self.callbacks[i] = SetCheckpointCallback(
-                        save_freq=cb.save_freq, save_path=cb.save_path, name_prefix=cb.name_prefix,
-                        save_replay_buffer=self.save_replay_buffer, save_vecnormalize=True, verbose=cb.verbose,
-                        vae_callback=vae_callbacks[0] if vae_callbacks else None, keep_last=keep_checkpoints,
+                        save_freq=cb.save_freq,
+                        save_path=cb.save_path,
+                        name_prefix=cb.name_prefix,
+                        save_replay_buffer=self.save_replay_buffer,
+                        save_vecnormalize=True,
+                        verbose=cb.verbose,
+                        vae_callback=vae_callbacks[0] if vae_callbacks else None,
+                        keep_last=keep_checkpoints,
                     )
             for cb in vae_callbacks:
                 if cb.save_path is None:
@@ -132,8 +139,15 @@ def make_experiment_manager(variant: str | None, final_eval_episodes: int = 0, k
 
             print("Loading pretrained agent")
             kwargs = {k: v for k, v in hyperparams.items() if k not in ("policy", "policy_kwargs")}
-            model = ALGOS[self.algo].load(self.trained_agent, env=env, seed=self.seed, tensorboard_log=self.tensorboard_log,
-                                          verbose=self.verbose, device=self.device, **kwargs)
+            model = ALGOS[self.algo].load(
+                self.trained_agent,
+                env=env,
+                seed=self.seed,
+                tensorboard_log=self.tensorboard_log,
+                verbose=self.verbose,
+                device=self.device,
+                **kwargs,
+            )
             print(f"Loading replay buffer {path}")
             model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
             return model

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["histogram_2d", "discrete_entropy", "grid_entropy", "final_distance"]
+__all__ = ["discrete_entropy", "final_distance", "grid_entropy", "histogram_2d"]
 
 
 def _check_bins(bins: int) -> int:
@@ -111,14 +111,10 @@ def final_distance(achieved, desired) -> np.ndarray | float:
     a = np.asarray(achieved, dtype=np.float64)
     d = np.asarray(desired, dtype=np.float64)
     if a.ndim == 0 or d.ndim == 0:
-        raise ValueError(
-            f"achieved and desired must have at least one dimension, got shapes {a.shape} and {d.shape}"
-        )
+        raise ValueError(f"achieved and desired must have at least one dimension, got shapes {a.shape} and {d.shape}")
     try:
         a, d = np.broadcast_arrays(a, d)
     except ValueError:
-        raise ValueError(
-            f"achieved and desired must have broadcastable shapes, got {a.shape} and {d.shape}"
-        ) from None
+        raise ValueError(f"achieved and desired must have broadcastable shapes, got {a.shape} and {d.shape}") from None
     dist = np.linalg.norm(a - d, axis=-1)
     return float(dist) if dist.ndim == 0 else dist

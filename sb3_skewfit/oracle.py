@@ -115,20 +115,23 @@ class OracleConfig:
 
     def __post_init__(self) -> None:
         if self.env_id not in SUPPORTED_ENVS:
-            raise ValueError(
-                f"--env {self.env_id!r} is not supported: the oracle experiment supports {list(SUPPORTED_ENVS)}"
-            )
+            raise ValueError(f"--env {self.env_id!r} is not supported: the oracle experiment supports {list(SUPPORTED_ENVS)}")
         try:
             self.alpha = check_alpha(self.alpha)
         except ValueError:
             raise ValueError(
-                f"--alpha {self.alpha!r} is not allowed: alpha must be a number <= 0 "
-                "(0 = MLE, -1 = Skew-Fit)"
+                f"--alpha {self.alpha!r} is not allowed: alpha must be a number <= 0 " "(0 = MLE, -1 = Skew-Fit)"
             ) from None
         for name, minimum in (
-            ("iterations", 1), ("goals_per_iteration", 1), ("vae_batches", 0), ("batch_size", 1),
-            ("n_importance_samples", 1), ("initial_states", 1), ("init_batches", 0),
-            ("latent_dim", 1), ("bins", 2),
+            ("iterations", 1),
+            ("goals_per_iteration", 1),
+            ("vae_batches", 0),
+            ("batch_size", 1),
+            ("n_importance_samples", 1),
+            ("initial_states", 1),
+            ("init_batches", 0),
+            ("latent_dim", 1),
+            ("bins", 2),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
@@ -139,9 +142,7 @@ class OracleConfig:
         if self.buffer_capacity is not None and (
             not isinstance(self.buffer_capacity, (int, np.integer)) or self.buffer_capacity < 1
         ):
-            raise ValueError(
-                f"--buffer-capacity {self.buffer_capacity!r} is not allowed: use an integer >= 1 or None"
-            )
+            raise ValueError(f"--buffer-capacity {self.buffer_capacity!r} is not allowed: use an integer >= 1 or None")
         fraction = self.uniform_fraction
         if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 <= float(fraction) <= 1.0:
             raise ValueError(
@@ -197,8 +198,13 @@ def run_oracle(config: OracleConfig) -> dict:
         return step_dynamics(goals, goals, rng, walls, env.noise_std, low, high)
 
     vae = MlpVAE(
-        input_dim=2, latent_dim=config.latent_dim, hidden_sizes=config.hidden_sizes,
-        beta=config.beta, decoder_std=config.decoder_std, input_low=low, input_high=high,
+        input_dim=2,
+        latent_dim=config.latent_dim,
+        hidden_sizes=config.hidden_sizes,
+        beta=config.beta,
+        decoder_std=config.decoder_std,
+        input_low=low,
+        input_high=high,
     )
     # fused: one kernel for all parameters, about 25% faster per step on CPU for this small MLP.
     optimizer = torch.optim.Adam(vae.parameters(), lr=config.lr, fused=True)
@@ -239,19 +245,20 @@ def run_oracle(config: OracleConfig) -> dict:
         states = reach(goals)
         buffer = np.concatenate([buffer, states])
         if config.buffer_capacity is not None:
-            buffer = buffer[-config.buffer_capacity:]
+            buffer = buffer[-config.buffer_capacity :]
         t1 = time.perf_counter()
 
         # 4. Density of every buffer state (App. C.1), then p_skewed proportional to q^alpha (Eq. 3).
-        log_density = vae.log_prob(buffer, n_samples=config.n_importance_samples,
-                                   estimator=config.estimator).numpy().astype(np.float64)
+        log_density = (
+            vae.log_prob(buffer, n_samples=config.n_importance_samples, estimator=config.estimator).numpy().astype(np.float64)
+        )
         weights = truncate_weights(skew_weights(log_density, config.alpha), config.max_weight_ratio)
         sampler = SIRSampler(np.arange(len(buffer)), None if config.alpha == 0 else weights)
         t2 = time.perf_counter()
 
         # 5. Train on SIR batches from p_skewed (alpha = 0: uniform, MLE), each mixed with uniform
         # buffer samples (uniform_fraction; Alg. 2 l. 29-30).
-        n_uniform = int(round(config.uniform_fraction * config.batch_size)) if config.alpha != 0 else 0
+        n_uniform = round(config.uniform_fraction * config.batch_size) if config.alpha != 0 else 0
         n_skewed = config.batch_size - n_uniform
         idx = sampler.sample(config.vae_batches * n_skewed, rng).reshape(config.vae_batches, n_skewed)
         if n_uniform:
@@ -272,7 +279,7 @@ def run_oracle(config: OracleConfig) -> dict:
             "max_weight_ratio_observed": float(weights.max() * len(buffer)),
             "log_density_mean": float(log_density.mean()),
             "log_density_std": float(log_density.std()),
-            "buffer_size": int(len(buffer)),
+            "buffer_size": len(buffer),
             **losses,
             "seconds_collect": t1 - t0,
             "seconds_density": t2 - t1,
@@ -299,8 +306,12 @@ def run_oracle(config: OracleConfig) -> dict:
         "valid_cells": int(mask.sum()),
         "initial_vae": init_losses,
         "iterations": history,
-        "final_heatmaps": {"bins": HEATMAP_BINS, "goals": heatmap(goals), "buffer": heatmap(buffer),
-                           "skewed": heatmap(skewed)},
+        "final_heatmaps": {
+            "bins": HEATMAP_BINS,
+            "goals": heatmap(goals),
+            "buffer": heatmap(buffer),
+            "skewed": heatmap(skewed),
+        },
         "walls": np.asarray(walls).tolist(),
         "low": np.asarray(low).tolist(),
         "high": np.asarray(high).tolist(),
@@ -314,82 +325,6 @@ def run_alphas(config: OracleConfig, alphas: list[float]) -> dict:
     """
     configs = [dataclasses.replace(config, alpha=a) for a in alphas]  # validates every alpha first
     return {"runs": [run_oracle(c) for c in configs]}
-
-
-def make_figure(results: dict):
-    """Entropy curves (goals / states / buffer, ESS) per run and the last iteration's heatmaps.
-
-    :param results: the output of :func:`run_alphas` (or ``{"runs": [run_oracle(...)]}``), with
-        optional ``"names"``, one legend label per run
-    :return: a matplotlib Figure
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.colors import PowerNorm
-    from matplotlib.patches import Rectangle
-
-    runs = results["runs"]
-    names = results.get("names") or [f"alpha = {run['config']['alpha']:g}" for run in runs]
-    # Row 0: the curves; then one row of heatmaps (goals, buffer) per two runs.
-    rows = 1 + (len(runs) + 1) // 2
-    fig = plt.figure(figsize=(15, 3.8 * rows))
-    grid = fig.add_gridspec(rows, 4)
-    curves = [("entropy_goals", "generated goals"), ("entropy_states", "states reached"),
-              ("entropy_buffer", "whole buffer")]
-    for k, (key, title) in enumerate(curves):
-        ax = fig.add_subplot(grid[0, k])
-        for name, run in zip(names, runs):
-            its = [r["iteration"] for r in run["iterations"]]
-            ax.plot(its, [r[key] for r in run["iterations"]], label=name)
-        ax.axhline(1.0, color="k", ls="--", lw=1, label="max (uniform)")
-        ax.set_ylim(0, 1.05)
-        ax.set_title(f"H({title}) / log(#cells)", fontsize=10)
-        ax.set_xlabel("iteration")
-        if k == 0:
-            ax.legend(fontsize=7)
-    ax = fig.add_subplot(grid[0, 3])
-    for name, run in zip(names, runs):
-        ax.plot([r["iteration"] for r in run["iterations"]],
-                [100 * r["ess_fraction"] for r in run["iterations"]], label=name)
-    ax.set_yscale("log")
-    ax.set_title("ESS of the skew weights (% of buffer)", fontsize=10)
-    ax.set_xlabel("iteration")
-
-    for j, (name, run) in enumerate(zip(names, runs)):
-        low, high = run["low"], run["high"]
-        extent = (low[0], high[0], low[1], high[1])
-        for k, key in enumerate(("goals", "buffer")):
-            ax = fig.add_subplot(grid[1 + j // 2, 2 * (j % 2) + k])
-            counts = np.asarray(run["final_heatmaps"][key], dtype=float)
-            ax.imshow(counts.T, origin="lower", extent=extent, cmap="viridis", norm=PowerNorm(0.4))
-            for x0, y0, x1, y1 in run["walls"]:
-                x0, x1 = max(x0, low[0]), min(x1, high[0])
-                y0, y1 = max(y0, low[1]), min(y1, high[1])
-                ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, color="white"))
-            last = run["iterations"][-1]
-            label = "generated goals" if key == "goals" else "buffer states"
-            ax.set_title(f"{name}: {label}\nit {last['iteration']}, H = {last['entropy_' + key]:.2f}",
-                         fontsize=9)
-            ax.set_xticks([])
-            ax.set_yticks([])
-    fig.tight_layout()
-    return fig
-
-
-def plot_results(results: dict, path: str) -> None:
-    """:func:`make_figure` written to a PNG (missing parent folders are created).
-
-    :param results: the output of :func:`run_alphas`
-    :param path: PNG file to write
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = make_figure(results)
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def write_results(results: dict, path: str) -> None:
@@ -408,8 +343,14 @@ def parse_args(argv: list[str]) -> tuple[OracleConfig, list[float], str | None, 
     )
     parser.add_argument("--env", dest="env_id", default=defaults.env_id, help="gymnasium env id")
     parser.add_argument("--alpha", type=float, default=defaults.alpha, help="skew exponent <= 0 (Eq. 3)")
-    parser.add_argument("--compare", type=float, nargs="+", default=[], metavar="ALPHA",
-                        help="further alphas to run with the same seed, into the same JSON/PNG")
+    parser.add_argument(
+        "--compare",
+        type=float,
+        nargs="+",
+        default=[],
+        metavar="ALPHA",
+        help="further alphas to run with the same seed, into the same JSON/PNG",
+    )
     parser.add_argument("--output", default=None, help="JSON file for the results")
     parser.add_argument("--png", default=None, help="PNG file for the entropy curves and heatmaps")
     for f in dataclasses.fields(OracleConfig):
@@ -422,12 +363,21 @@ def parse_args(argv: list[str]) -> tuple[OracleConfig, list[float], str | None, 
         elif f.name in ("buffer_capacity", "threads"):
             parser.add_argument(flag, type=_optional(int), default=default, help="an integer or 'none'")
         elif f.name == "max_weight_ratio":
-            parser.add_argument(flag, type=_optional(float), default=default,
-                                help="deviation from the paper (no clipping there): truncate weights at RATIO/N")
+            parser.add_argument(
+                flag,
+                type=_optional(float),
+                default=default,
+                help="deviation from the paper (no clipping there): truncate weights at RATIO/N",
+            )
         else:
             parser.add_argument(flag, type=type(default), default=default)
-    parser.add_argument("--env-kwargs", nargs="+", default=[], metavar="KEY:VALUE",
-                        help="env keyword arguments as rl_zoo3's --env-kwargs, e.g. walls:serpentine noise_std:0.1")
+    parser.add_argument(
+        "--env-kwargs",
+        nargs="+",
+        default=[],
+        metavar="KEY:VALUE",
+        help="env keyword arguments as rl_zoo3's --env-kwargs, e.g. walls:serpentine noise_std:0.1",
+    )
     parser.add_argument("--quiet", action="store_true", help="no line per iteration")
     args = vars(parser.parse_args(argv))
     args["env_kwargs"] = parse_env_kwargs(args["env_kwargs"])
@@ -474,6 +424,8 @@ def main(argv: list[str] | None = None) -> dict:
         write_results(results, output)
         print(f"wrote {output}")
     if png:
+        from sb3_skewfit.plotting import plot_results
+
         plot_results(results, png)
         print(f"wrote {png}")
     return results

@@ -17,16 +17,16 @@ import os
 import sys
 import weakref
 from collections.abc import Mapping
-from typing import Any, Union
+from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 #: A camera: ``None`` (MuJoCo's default free camera), a camera name or id from the model, or a dict
 #: with the free-camera keys ``lookat``, ``distance``, ``azimuth``, ``elevation``.
-CameraSpec = Union[None, str, int, Mapping[str, Any]]
+CameraSpec = None | str | int | Mapping[str, Any]
 
 _FREE_CAMERA_KEYS = ("lookat", "distance", "azimuth", "elevation")
 

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 
-
 # Alg. 2 l. 29-30: after the first (MLE) training, the VAE is fine-tuned on uniform buffer data and
 # on p_skewed data; here one half of each batch each. 0 trains on p_skewed alone (Alg. 1's form).
 SKEW_PHASE_UNIFORM_FRACTION = 0.5
@@ -124,7 +123,9 @@ def total_variation(p: np.ndarray, q: np.ndarray) -> float:
     q = np.asarray(q, dtype=np.float64).reshape(-1)
     if p.shape != q.shape or p.size == 0:
         raise ValueError(f"total_variation needs two non-empty weight vectors of one size, got {p.shape} and {q.shape}")
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and p.min() >= 0 and q.min() >= 0 and p.sum() > 0 and q.sum() > 0):
+    if not (
+        np.all(np.isfinite(p)) and np.all(np.isfinite(q)) and p.min() >= 0 and q.min() >= 0 and p.sum() > 0 and q.sum() > 0
+    ):
         raise ValueError("total_variation needs finite non-negative weights with a positive sum")
     return float(0.5 * np.abs(p / p.sum() - q / q.sum()).sum())
 

@@ -106,5 +106,7 @@ def apply_dotted_params(entry: dict[str, Any], dotted: dict[str, Any], where: st
         elif isinstance(current, str) and current.strip().startswith("dict("):
             entry[name] = f"dict({current.strip()}, **{{{keyword!r}: {value!r}}})"
         else:
-            raise CLIError(f"-params {dotted_key}: {name} of {where} is {current!r}, not a dict: set all of it with -params {name}:...")
+            raise CLIError(
+                f"-params {dotted_key}: {name} of {where} is {current!r}, not a dict: set all of it with -params {name}:..."
+            )
     return entry

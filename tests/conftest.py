@@ -2,7 +2,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import torch  # noqa: E402
+import torch
 
 # Small networks on a 2-core machine: one intra-op thread avoids oversubscription stalls.
 torch.set_num_threads(1)

@@ -79,13 +79,20 @@ def test_drop_in_equivalent_to_her_with_skew_fractions_zero():
 
 @pytest.mark.parametrize("n_envs", [1, 2])
 def test_rewards_consistent_with_goals(n_envs):
-    buf, venv = make_buffer(n_envs=n_envs, rollout_goal_fraction=0.25, future_goal_fraction=0.25,
-                            skewed_goal_fraction=0.25, prior_goal_fraction=0.25)
+    buf, venv = make_buffer(
+        n_envs=n_envs,
+        rollout_goal_fraction=0.25,
+        future_goal_fraction=0.25,
+        skewed_goal_fraction=0.25,
+        prior_goal_fraction=0.25,
+    )
     fill([buf], venv, 60)
     buf.refresh(QuadraticDensity((N_BITS,)))
     s = buf.sample(256)
     env = BitFlippingEnv(n_bits=N_BITS, continuous=True)
-    expected = env.compute_reward(s.next_observations["achieved_goal"].numpy(), s.observations["desired_goal"].numpy(), [{}] * 256)
+    expected = env.compute_reward(
+        s.next_observations["achieved_goal"].numpy(), s.observations["desired_goal"].numpy(), [{}] * 256
+    )
     np.testing.assert_allclose(s.rewards.numpy().ravel(), expected)
     th.testing.assert_close(s.observations["desired_goal"], s.next_observations["desired_goal"])
     # The last quarter are prior goals: the model's sample value.
@@ -285,14 +292,25 @@ def test_learn_reproduces_her_replay_buffer_end_to_end(algo):
 
     def trained(buffer_class, kwargs):
         env = make_venv()
-        model = algo("MultiInputPolicy", env, replay_buffer_class=buffer_class, replay_buffer_kwargs=kwargs,
-                     learning_starts=20, batch_size=16, buffer_size=500, policy_kwargs=dict(net_arch=[8]), seed=3)
+        model = algo(
+            "MultiInputPolicy",
+            env,
+            replay_buffer_class=buffer_class,
+            replay_buffer_kwargs=kwargs,
+            learning_starts=20,
+            batch_size=16,
+            buffer_size=500,
+            policy_kwargs=dict(net_arch=[8]),
+            seed=3,
+        )
         model.learn(120)
         return th.cat([p.detach().flatten() for p in model.policy.parameters()])
 
     her = trained(HerReplayBuffer, dict(n_sampled_goal=4, goal_selection_strategy="future"))
-    skew = trained(SkewFitReplayBuffer, dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8,
-                                             skewed_goal_fraction=0.0, prior_goal_fraction=0.0))
+    skew = trained(
+        SkewFitReplayBuffer,
+        dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, prior_goal_fraction=0.0),
+    )
     assert th.equal(her, skew)
 
 

@@ -8,8 +8,9 @@ import sb3_skewfit.envs  # noqa: F401
 from sb3_skewfit.buffers import SkewFitReplayBuffer
 from sb3_skewfit.callbacks import SCHEDULES, VAETrainingCallback, resolve_schedule
 from sb3_skewfit.envs.four_rooms import FourRoomsEnv
-from sb3_skewfit.vec_env import ExplorationGoalVecEnv
 from sb3_skewfit.vae import MlpVAE
+from sb3_skewfit.vec_env import ExplorationGoalVecEnv
+import itertools
 
 
 def test_presets_follow_the_appendix():
@@ -22,7 +23,13 @@ def test_presets_follow_the_appendix():
         {"until": None, "every": 1000, "batches": 200, "skew": True, "uniform_fraction": 0.5},
     ]
     assert resolve_schedule("c5_1")[1] == {"until": None, "every": 500, "batches": 200, "skew": True, "uniform_fraction": 0.5}
-    assert resolve_schedule("c5_3")[0] == {"until": 40000, "every": 4000, "batches": 1000, "skew": False, "uniform_fraction": 1.0}
+    assert resolve_schedule("c5_3")[0] == {
+        "until": 40000,
+        "every": 4000,
+        "batches": 1000,
+        "skew": False,
+        "uniform_fraction": 1.0,
+    }
     assert resolve_schedule([{"until": None, "every": 1, "batches": 1, "uniform_fraction": 0}])[0]["uniform_fraction"] == 0.0
     assert SCHEDULES["four_rooms"]["batch_size"] == 256 and SCHEDULES["c5_1"]["batch_size"] == 64
     cb = VAETrainingCallback(schedule="c5_2")
@@ -161,7 +168,7 @@ def test_sac_skewfit_four_rooms_end_to_end(tmp_path):
     steps = [h["num_timesteps"] for h in callback.history]
     # First training when the first episode (20 steps) ends, then per schedule.
     assert steps[0] == 20
-    assert all(b - a >= 200 for a, b in zip(steps, steps[1:]))
+    assert all(b - a >= 200 for a, b in itertools.pairwise(steps))
     assert [h["vae/skewed_training"] for h in callback.history][:2] == [0.0, 0.0]
     assert callback.history[-1]["vae/skewed_training"] == 1.0
     assert buffer.skew_active and buffer.n_refreshes >= len(steps)
@@ -177,7 +184,7 @@ def test_sac_skewfit_four_rooms_end_to_end(tmp_path):
     restored = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"))
     restored.model = model
     restored._init_callback()
-    for a, b in zip(callback.vae.state_dict().values(), restored.vae.state_dict().values()):
+    for a, b in zip(callback.vae.state_dict().values(), restored.vae.state_dict().values(), strict=False):
         th.testing.assert_close(a, b)
     assert restored.last_train_step == callback.last_train_step
     assert restored.n_trainings == callback.n_trainings
@@ -239,16 +246,18 @@ def test_resume_checks_the_vae_and_restarts_a_stale_schedule(tmp_path):
     model.learn(450, callback=callback)
     assert callback.last_train_step is not None and callback.last_train_step > 0
     # Another latent size than the checkpoint's: a clear error, not a silent switch.
-    other = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"),
-                                vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=8))
+    other = VAETrainingCallback(
+        schedule=callback.phases, load_path=str(tmp_path / "vae.pt"), vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=8)
+    )
     other.model = model
     with pytest.raises(ValueError, match="latent_dim 4 in the checkpoint but 8 in the config"):
         other._init_callback()
     # The same VAE on a model whose step count restarted at 0 (resumed without its buffer): the
     # schedule restarts instead of waiting for a step it already passed.
     fresh, _, _ = make_model(tmp_path / "fresh", seed=1)
-    resumed = VAETrainingCallback(schedule=callback.phases, load_path=str(tmp_path / "vae.pt"),
-                                  vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=4))
+    resumed = VAETrainingCallback(
+        schedule=callback.phases, load_path=str(tmp_path / "vae.pt"), vae_kwargs=dict(hidden_sizes=[32, 32], latent_dim=4)
+    )
     with pytest.warns(UserWarning, match="schedule restarts from here"):
         fresh.learn(250, callback=resumed)
     assert resumed.history and resumed.history[0]["num_timesteps"] == 20  # trained at the first episode's end

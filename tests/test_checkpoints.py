@@ -9,13 +9,18 @@ import sys
 import time
 
 import pytest
-
 from cli_helpers import run_cli
+
 from sb3_skewfit.checkpoints import atomic_write, complete_sets, resolve_resume, set_is_readable
 
-FAST = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:32",
-        "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
-        "vae_kwargs=dict(latent_dim=4, hidden_sizes=[32, 32]), entropy_samples=0)}]"]
+FAST = [
+    "-params",
+    "policy_kwargs:dict(net_arch=[32,32])",
+    "learning_starts:100",
+    "batch_size:32",
+    "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
+    "vae_kwargs=dict(latent_dim=4, hidden_sizes=[32, 32]), entropy_samples=0)}]",
+]
 RUN = ["--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "0", "--no-progress", "--save-replay-buffer"]
 
 
@@ -109,8 +114,9 @@ def test_training_killed_at_random_moments_finishes(tmp_path):
         resume = ["-i", str(last)] if last is not None else []
         if last is not None:
             steps_seen.append(complete_sets(str(last))[0][0])
-        proc = subprocess.Popen([*cli, "-n", "1500", *resume], cwd=tmp_path, env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.Popen(
+            [*cli, "-n", "1500", *resume], cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
         if attempt == 5:
             _, err = proc.communicate(timeout=600)
             assert proc.returncode == 0, err[-3000:]
@@ -132,14 +138,19 @@ def test_killed_during_a_write_resumes_from_the_previous_set(kind, tmp_path):
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     helper = os.path.join(os.path.dirname(__file__), "kill_during_write.py")
     args = ["train", "-n", "600", "-f", "logs", "--save-freq", "200", *RUN, *FAST]
-    proc = subprocess.run([sys.executable, helper, kind, "2", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, helper, kind, "2", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
     assert proc.returncode == -signal.SIGKILL, proc.stderr[-3000:]
     folder = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
     assert [steps for steps, _ in complete_sets(str(folder))] == [200]
     # The half-written file is under its temporary name: no final name holds a truncated file.
     assert not (folder / "rl_model_400_steps.complete").exists()
-    written = {"model": folder / "rl_model_400_steps.zip", "replay_buffer": folder / "rl_model_replay_buffer_400_steps.pkl",
-               "vae": folder / "rl_model_400_steps_vae.pt"}
+    written = {
+        "model": folder / "rl_model_400_steps.zip",
+        "replay_buffer": folder / "rl_model_replay_buffer_400_steps.pkl",
+        "vae": folder / "rl_model_400_steps_vae.pt",
+    }
     present = {k: str(p) for k, p in written.items() if p.exists()}
     if "model" in present:
         assert set_is_readable(present) is None

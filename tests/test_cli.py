@@ -4,10 +4,10 @@ import os
 import numpy as np
 import pytest
 import yaml
-
-from sb3_skewfit.zoo_config import CLIError, config_dir, load_config
-from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 from cli_helpers import run_cli as run
+
+from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
+from sb3_skewfit.zoo_config import CLIError, config_dir, load_config
 
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
 FAST = [
@@ -18,8 +18,6 @@ FAST = [
     "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
     "vae_kwargs=dict(hidden_sizes=[32, 32]), entropy_samples=200)}]",
 ]
-
-
 
 
 def test_config_inheritance(tmp_path):
@@ -35,18 +33,36 @@ def test_config_inheritance(tmp_path):
     with pytest.raises(CLIError, match="inherits from itself"):
         load_config(str(tmp_path / "loop.yml"))
     (tmp_path / "missing.yml").write_text("_inherit: nowhere.yml\n")
-    with pytest.raises(CLIError, match="cannot read config .*nowhere.yml"):
+    with pytest.raises(CLIError, match=r"cannot read config .*nowhere.yml"):
         load_config(str(tmp_path / "missing.yml"))
 
 
-@pytest.mark.parametrize("algo, env_id", [("tqc", "SkewFit/FourRooms-v0"), ("sac", "SkewFit/AntGoal-v0"),
-                                          ("td3", "SkewFit/AntGoal-v0")])
+@pytest.mark.parametrize(
+    "algo, env_id", [("tqc", "SkewFit/FourRooms-v0"), ("sac", "SkewFit/AntGoal-v0"), ("td3", "SkewFit/AntGoal-v0")]
+)
 def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
     fast = list(FAST)
     if "Ant" in env_id:  # episodes of 300 steps: the VAE trains once the first one has ended
         fast += ["learning_starts:310", "train_freq:4"]
-    result = run(["train", "--algo", algo, "--env", env_id, "-n", "320" if "Ant" in env_id else "200", "-f", "logs",
-                  "--eval-freq", "-1", "--verbose", "0", *fast], tmp_path)
+    result = run(
+        [
+            "train",
+            "--algo",
+            algo,
+            "--env",
+            env_id,
+            "-n",
+            "320" if "Ant" in env_id else "200",
+            "-f",
+            "logs",
+            "--eval-freq",
+            "-1",
+            "--verbose",
+            "0",
+            *fast,
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     name = env_id.replace("/", "-")
     run_dir = tmp_path / "logs" / algo / f"{name}_1"
@@ -80,8 +96,10 @@ def test_bundled_configs_are_installed():
         (["train", "-n", "-5"], "-n must be a number of env steps >= 1"),
         (["train", "-n", "50", "-params", "learning_starts:abc"], "a string without quotes"),
         (["train", "-n", "50", "-params", "replay_buffer_class:SkewFitReplayBufferX"], "SkewFitReplayBufferX"),
-        (["train", "-n", "50", "-params",
-          "callback:[{'sb3_skewfit.callbacks.VAETrainingCallbackX': dict()}]"], "VAETrainingCallbackX"),
+        (
+            ["train", "-n", "50", "-params", "callback:[{'sb3_skewfit.callbacks.VAETrainingCallbackX': dict()}]"],
+            "VAETrainingCallbackX",
+        ),
     ],
 )
 def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
@@ -93,8 +111,10 @@ def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
 
 
 def test_train_then_enjoy_and_resume(tmp_path):
-    result = run(["train", "--algo", "sac", "-n", "300", "--seed", "1", "-f", "logs", "--save-freq", "200",
-                  "--eval-freq", "-1", *FAST], tmp_path)
+    result = run(
+        ["train", "--algo", "sac", "-n", "300", "--seed", "1", "-f", "logs", "--save-freq", "200", "--eval-freq", "-1", *FAST],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
     assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file()
@@ -116,14 +136,48 @@ def test_train_then_enjoy_and_resume(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
 
     # Continue training from the checkpoint: the VAE saved beside it is restored.
-    result = run(["train", "--algo", "sac", "-n", "150", "-f", "logs", "--eval-freq", "-1", "--verbose", "0",
-                  "-i", str(run_dir / "rl_model_200_steps.zip"), *FAST], tmp_path)
+    result = run(
+        [
+            "train",
+            "--algo",
+            "sac",
+            "-n",
+            "150",
+            "-f",
+            "logs",
+            "--eval-freq",
+            "-1",
+            "--verbose",
+            "0",
+            "-i",
+            str(run_dir / "rl_model_200_steps.zip"),
+            *FAST,
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
 
 
 def test_td3_and_mle_variant(tmp_path):
-    result = run(["train", "--algo", "td3", "--variant", "mle", "-n", "200", "-f", "logs", "--eval-freq", "-1",
-                  "--verbose", "0", *FAST], tmp_path)
+    result = run(
+        [
+            "train",
+            "--algo",
+            "td3",
+            "--variant",
+            "mle",
+            "-n",
+            "200",
+            "-f",
+            "logs",
+            "--eval-freq",
+            "-1",
+            "--verbose",
+            "0",
+            *FAST,
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     config = (tmp_path / "logs" / "td3" / "SkewFit-FourRooms-v0_1" / "SkewFit-FourRooms-v0" / "config.yml").read_text()
     assert "alpha=0.0" in config
@@ -136,9 +190,12 @@ def test_plot_learning_curves(tmp_path):
         for seed in range(2):
             run_dir = tmp_path / method / f"run_{seed}"
             run_dir.mkdir(parents=True)
-            np.savez(run_dir / "evaluations.npz", timesteps=np.array([100, 200, 300]),
-                     results=np.array([[1.0, 2.0], [2.0, 3.0], [3.0, 4.0]]) + offset + seed,
-                     ep_lengths=np.ones((3, 2)))
+            np.savez(
+                run_dir / "evaluations.npz",
+                timesteps=np.array([100, 200, 300]),
+                results=np.array([[1.0, 2.0], [2.0, 3.0], [3.0, 4.0]]) + offset + seed,
+                ep_lengths=np.ones((3, 2)),
+            )
     out = tmp_path / "curves.png"
     result = run(["plot", str(tmp_path / "skewfit"), str(tmp_path / "rig"), "-o", str(out)], tmp_path)
     assert result.returncode == 0, result.stderr
@@ -168,9 +225,31 @@ def test_sigterm_saves_the_model_and_vae(tmp_path):
     import time
 
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen([sys.executable, "-m", "sb3_skewfit.cli", "train", "-n", "200000", "-f", "logs",
-                             "--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "0", "--no-progress", *FAST],
-                            cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sb3_skewfit.cli",
+            "train",
+            "-n",
+            "200000",
+            "-f",
+            "logs",
+            "--eval-freq",
+            "-1",
+            "--verbose",
+            "0",
+            "--final-eval-episodes",
+            "0",
+            "--no-progress",
+            *FAST,
+        ],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     run_dir = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
     deadline = time.time() + 120
     while not (run_dir / "0.monitor.csv").is_file() or len((run_dir / "0.monitor.csv").read_text().splitlines()) < 12:
@@ -190,15 +269,32 @@ def test_dotted_params_set_one_keyword_of_a_dict_entry():
     assert eval(out["replay_buffer_kwargs"]) == {"alpha": -0.5, "n_importance_samples": 10}
     assert out["env_kwargs"] == {"reward_type": "sparse", "n_rooms": 4} and out["policy_kwargs"] == {"x": 1}
     assert entry["env_kwargs"] == {"reward_type": "sparse"}  # the config entry itself is untouched
-    with pytest.raises(CLIError, match="gamma of E is 0.95, not a dict"):
+    with pytest.raises(CLIError, match=r"gamma of E is 0.95, not a dict"):
         apply_dotted_params({"gamma": 0.95}, {"gamma.x": 1}, "E")
     with pytest.raises(CLIError, match="one dot"):
         apply_dotted_params(entry, {"a.b.c": 1}, "E")
 
 
 def test_dotted_params_reach_the_trained_buffer(tmp_path):
-    result = run(["train", "-n", "200", "--seed", "0", "-f", "logs", "--final-eval-episodes", "0", "--eval-freq", "-1",
-                  *FAST, "replay_buffer_kwargs.alpha:-0.25", "--save-replay-buffer"], tmp_path)
+    result = run(
+        [
+            "train",
+            "-n",
+            "200",
+            "--seed",
+            "0",
+            "-f",
+            "logs",
+            "--final-eval-episodes",
+            "0",
+            "--eval-freq",
+            "-1",
+            *FAST,
+            "replay_buffer_kwargs.alpha:-0.25",
+            "--save-replay-buffer",
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     from stable_baselines3.common.save_util import load_from_pkl
 

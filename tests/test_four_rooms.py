@@ -122,16 +122,14 @@ def test_project_to_free_output_is_free_and_nearest():
     np.testing.assert_array_equal(out[free], clipped[free])
     # Exact cases, including the junction where the nearest free point is a corner.
     cases = np.array([[-8.0, 0.1], [-0.1, -5.0], [0.0, 0.0], [0.05, -0.2]])
-    expected = np.array([[-8.0, H], [-H, -5.0], [-H, -H], [H, -H]]) + np.array(
-        [[0, 1], [-1, 0], [-1, -1], [1, -1]]
-    ) * WALL_EPS
+    expected = np.array([[-8.0, H], [-H, -5.0], [-H, -H], [H, -H]]) + np.array([[0, 1], [-1, 0], [-1, -1], [1, -1]]) * WALL_EPS
     np.testing.assert_allclose(project_to_free(cases, WALLS), expected, atol=1e-12)
     # Nearest: no free point of a dense grid is closer than the projection.
     inside = clipped[~free][:200]
     g = np.linspace(-1.5, 1.5, 121)
     offsets = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
     proj = project_to_free(inside, WALLS)
-    for p, q in zip(inside, proj):
+    for p, q in zip(inside, proj, strict=False):
         cand = p + offsets
         cand = cand[~in_wall(cand, WALLS)]
         assert np.linalg.norm(q - p) <= np.linalg.norm(cand - p, axis=1).min() + 1e-4
@@ -166,9 +164,9 @@ def test_check_env_passes():
 
 def test_registered_env_time_limit_and_no_termination():
     env = gym.make("SkewFit/FourRooms-v0")
-    obs, info = env.reset(seed=0)
+    obs, _info = env.reset(seed=0)
     for t in range(20):
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        obs, _reward, terminated, truncated, _info = env.step(env.action_space.sample())
         assert not terminated
         assert truncated == (t == 19)
     np.testing.assert_array_equal(obs["observation"], obs["achieved_goal"])
@@ -178,7 +176,7 @@ def test_registered_env_time_limit_and_no_termination():
 def test_reset_start_goal_and_observation():
     env = FourRoomsEnv()
     for seed in range(20):
-        obs, info = env.reset(seed=seed)
+        obs, _info = env.reset(seed=seed)
         for key in ("observation", "achieved_goal", "desired_goal"):
             assert obs[key].dtype == np.float32 and obs[key] in env.observation_space[key]
         np.testing.assert_array_equal(obs["observation"], obs["achieved_goal"])
@@ -262,9 +260,9 @@ def test_step_reward_and_success_info():
 def test_sparse_reward_is_minus_one_until_success():
     env = FourRoomsEnv(noise_std=0.0, distance_threshold=0.5, reward_type="sparse")
     env.reset(seed=0, options={"goal": [-5.0, -5.0]})
-    obs, reward, _, _, info = env.step(np.array([-0.52, -0.5], dtype=np.float32))  # 0.2 from the goal
+    _obs, reward, _, _, info = env.step(np.array([-0.52, -0.5], dtype=np.float32))  # 0.2 from the goal
     assert info["is_success"] and reward == 0.0
-    obs, reward, _, _, info = env.step(np.array([-0.6, -0.5], dtype=np.float32))  # 1.0 from the goal
+    _obs, reward, _, _, info = env.step(np.array([-0.6, -0.5], dtype=np.float32))  # 1.0 from the goal
     assert not info["is_success"] and reward == -1.0
     achieved = np.array([[-5.0, -5.0], [-5.49, -5.0], [-5.5, -5.0], [0.0, 0.0]])
     rewards = env.compute_reward(achieved, np.array([-5.0, -5.0]), None)

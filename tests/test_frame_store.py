@@ -130,8 +130,16 @@ def assert_exact(buffer, reference):
 
 def make_buffers(venv, size, her=True, **kwargs):
     skew = SkewFitReplayBuffer(
-        size, venv.observation_space, venv.action_space, env=venv, n_envs=venv.num_envs,
-        rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, prior_goal_fraction=0.0, **kwargs
+        size,
+        venv.observation_space,
+        venv.action_space,
+        env=venv,
+        n_envs=venv.num_envs,
+        rollout_goal_fraction=0.2,
+        future_goal_fraction=0.8,
+        skewed_goal_fraction=0.0,
+        prior_goal_fraction=0.0,
+        **kwargs,
     )
     if not her:
         return skew

@@ -29,8 +29,13 @@ KEYS = ("observation", "desired_goal", "achieved_goal")
 
 def her_config(k: int = 2, **kwargs) -> dict:
     """The goal mix of HerReplayBuffer(n_sampled_goal=k)."""
-    return dict(rollout_goal_fraction=1 / (k + 1), future_goal_fraction=k / (k + 1), skewed_goal_fraction=0.0,
-                prior_goal_fraction=0.0, **kwargs)
+    return dict(
+        rollout_goal_fraction=1 / (k + 1),
+        future_goal_fraction=k / (k + 1),
+        skewed_goal_fraction=0.0,
+        prior_goal_fraction=0.0,
+        **kwargs,
+    )
 
 
 def bit_flipping(discrete: bool = False, image: bool = False, n_bits: int = 4):
@@ -41,9 +46,16 @@ def bit_flipping(discrete: bool = False, image: bool = False, n_bits: int = 4):
 @pytest.mark.parametrize("image", [False, True])
 def test_every_algorithm_on_vector_and_image_goals(algo, image):
     env_fn = bit_flipping(discrete=algo is DQN, image=image)
-    model = algo("MultiInputPolicy", make_vec_env(env_fn, 1), replay_buffer_class=SkewFitReplayBuffer,
-                 replay_buffer_kwargs=her_config(2, copy_info_dict=True), train_freq=4, policy_kwargs=dict(net_arch=[64]),
-                 learning_starts=100, buffer_size=20_000)
+    model = algo(
+        "MultiInputPolicy",
+        make_vec_env(env_fn, 1),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(2, copy_info_dict=True),
+        train_freq=4,
+        policy_kwargs=dict(net_arch=[64]),
+        learning_starts=100,
+        buffer_size=20_000,
+    )
     model.learn(150)
     if image:
         assert model.replay_buffer.frames is not None  # image keys in the frame store
@@ -55,8 +67,14 @@ def test_every_algorithm_on_vector_and_image_goals(algo, image):
 def test_subprocess_envs(algo, image):
     env = make_vec_env(bit_flipping(discrete=algo is DQN, image=image), n_envs=2, vec_env_cls=SubprocVecEnv)
     try:
-        model = algo("MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer,
-                     replay_buffer_kwargs=her_config(4), buffer_size=20_000, train_freq=4)
+        model = algo(
+            "MultiInputPolicy",
+            env,
+            replay_buffer_class=SkewFitReplayBuffer,
+            replay_buffer_kwargs=her_config(4),
+            buffer_size=20_000,
+            train_freq=4,
+        )
         model.learn(150)
     finally:
         env.close()
@@ -64,20 +82,40 @@ def test_subprocess_envs(algo, image):
 
 @pytest.mark.parametrize("strategy", ["final", "episode", "future", *GoalSelectionStrategy])
 def test_goal_selection_strategies(strategy):
-    model = SAC("MultiInputPolicy", make_vec_env(bit_flipping(), 2), replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=her_config(2, goal_selection_strategy=strategy), train_freq=4, gradient_steps=2,
-                policy_kwargs=dict(net_arch=[64]), learning_starts=100, buffer_size=100_000,
-                action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)))
+    model = SAC(
+        "MultiInputPolicy",
+        make_vec_env(bit_flipping(), 2),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(2, goal_selection_strategy=strategy),
+        train_freq=4,
+        gradient_steps=2,
+        policy_kwargs=dict(net_arch=[64]),
+        learning_starts=100,
+        buffer_size=100_000,
+        action_noise=NormalActionNoise(np.zeros(1), 0.1 * np.ones(1)),
+    )
     model.learn(150)
 
 
 @pytest.mark.parametrize("algo, use_sde", [(SAC, False), (SAC, True), (TD3, False), (DDPG, False), (DQN, False)])
 def test_model_save_load(tmp_path, algo, use_sde):
     env = make_vec_env(bit_flipping(discrete=algo is DQN), 2)
-    model = algo("MultiInputPolicy", env, replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=her_config(2),
-                 tau=0.05, batch_size=128, learning_rate=1e-3, policy_kwargs=dict(net_arch=[64]), buffer_size=100_000,
-                 gamma=0.98, gradient_steps=2, train_freq=4, learning_starts=100,
-                 **(dict(use_sde=True) if use_sde else {}))
+    model = algo(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(2),
+        tau=0.05,
+        batch_size=128,
+        learning_rate=1e-3,
+        policy_kwargs=dict(net_arch=[64]),
+        buffer_size=100_000,
+        gamma=0.98,
+        gradient_steps=2,
+        train_freq=4,
+        learning_starts=100,
+        **(dict(use_sde=True) if use_sde else {}),
+    )
     model.learn(150)
     env.reset()
     obs = env.step(np.array([env.action_space.sample() for _ in range(2)]))[0]
@@ -98,9 +136,17 @@ def test_model_save_load(tmp_path, algo, use_sde):
 @pytest.mark.parametrize("n_envs", [1, 2])
 @pytest.mark.parametrize("truncate", [False, True])
 def test_replay_buffer_save_load(tmp_path, n_envs, truncate):
-    model = SAC("MultiInputPolicy", make_vec_env(bit_flipping(), n_envs), replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=her_config(2), gradient_steps=n_envs, train_freq=4, buffer_size=20_000,
-                policy_kwargs=dict(net_arch=[64]), seed=0)
+    model = SAC(
+        "MultiInputPolicy",
+        make_vec_env(bit_flipping(), n_envs),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(2),
+        gradient_steps=n_envs,
+        train_freq=4,
+        buffer_size=20_000,
+        policy_kwargs=dict(net_arch=[64]),
+        seed=0,
+    )
     model.learn(200)
     old = deepcopy(model.replay_buffer)
     path = pathlib.Path(tmp_path / "buffer.pkl")
@@ -123,9 +169,17 @@ def test_replay_buffer_save_load(tmp_path, n_envs, truncate):
 
 
 def test_full_buffer_never_samples_the_episode_in_progress():
-    model = SAC("MultiInputPolicy", make_vec_env(bit_flipping(), 2), replay_buffer_class=SkewFitReplayBuffer,
-                replay_buffer_kwargs=her_config(2), train_freq=4, policy_kwargs=dict(net_arch=[64]),
-                learning_starts=8, buffer_size=40, seed=757)
+    model = SAC(
+        "MultiInputPolicy",
+        make_vec_env(bit_flipping(), 2),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(2),
+        train_freq=4,
+        policy_kwargs=dict(net_arch=[64]),
+        learning_starts=8,
+        buffer_size=40,
+        seed=757,
+    )
     model.learn(100)
     buffer = model.replay_buffer
     assert buffer.full
@@ -140,8 +194,15 @@ def test_full_buffer_never_samples_the_episode_in_progress():
 @pytest.mark.parametrize("handle_timeout_termination", [False, True])
 def test_truncate_last_trajectory(n_envs, n_steps, handle_timeout_termination, recwarn):
     venv = make_vec_env(bit_flipping(), n_envs)
-    buffer = SkewFitReplayBuffer(10_000, venv.observation_space, venv.action_space, env=venv, n_envs=n_envs,
-                                 handle_timeout_termination=handle_timeout_termination, **her_config(2))
+    buffer = SkewFitReplayBuffer(
+        10_000,
+        venv.observation_space,
+        venv.action_space,
+        env=venv,
+        n_envs=n_envs,
+        handle_timeout_termination=handle_timeout_termination,
+        **her_config(2),
+    )
     obs = venv.reset()
 
     def roll(n):
@@ -174,9 +235,21 @@ def test_truncate_last_trajectory(n_envs, n_steps, handle_timeout_termination, r
 
 
 def test_dqn_learns_bit_flipping_with_her_goals():
-    model = DQN("MultiInputPolicy", make_vec_env(bit_flipping(discrete=True, n_bits=10), 2),
-                replay_buffer_class=SkewFitReplayBuffer, replay_buffer_kwargs=her_config(5), learning_rate=2e-3,
-                train_freq=1, gradient_steps=2, learning_starts=20, exploration_final_eps=0.02,
-                target_update_interval=100, seed=0, batch_size=32, buffer_size=100_000, stats_window_size=50)
+    model = DQN(
+        "MultiInputPolicy",
+        make_vec_env(bit_flipping(discrete=True, n_bits=10), 2),
+        replay_buffer_class=SkewFitReplayBuffer,
+        replay_buffer_kwargs=her_config(5),
+        learning_rate=2e-3,
+        train_freq=1,
+        gradient_steps=2,
+        learning_starts=20,
+        exploration_final_eps=0.02,
+        target_update_interval=100,
+        seed=0,
+        batch_size=32,
+        buffer_size=100_000,
+        stats_window_size=50,
+    )
     model.learn(1500)
     assert np.mean(model.ep_success_buffer) > 0.90

@@ -54,7 +54,7 @@ def test_check_env_visual(env_id):
     np.testing.assert_array_equal(obs["observation"], obs["achieved_goal"])
     for key in ("state_observation", "state_achieved_goal", "state_desired_goal"):
         assert key in info
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    obs, _reward, terminated, _truncated, info = env.step(env.action_space.sample())
     assert not terminated and "state_reward" in info and "is_success" in info
     if env_id in METRIC:
         assert METRIC[env_id] in info
@@ -169,7 +169,7 @@ def test_wrapper_uses_the_goal_set():
     np.testing.assert_array_equal(obs["desired_goal"], goal_set.images[index])
     np.testing.assert_allclose(info["state_desired_goal"], goal_set.states[index], rtol=1e-6)
     np.testing.assert_allclose(wrapper.env.unwrapped.goal, goal_set.states[index])
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    obs, _reward, _terminated, _truncated, info = env.step(env.action_space.sample())
     assert info["object_distance"] == pytest.approx(
         np.linalg.norm(info["state_achieved_goal"][2:] - goal_set.states[index][2:]), abs=1e-6
     )
@@ -237,7 +237,7 @@ def test_dummy_vec_env_images():
     vec.seed(0)
     obs = vec.reset()
     for _ in range(55):  # past one episode: auto-reset renders a new goal image
-        obs, rewards, dones, infos = vec.step(np.stack([vec.action_space.sample()]))
+        obs, _rewards, _dones, infos = vec.step(np.stack([vec.action_space.sample()]))
     assert obs["desired_goal"].shape == (1, 48, 48, 3) and "puck_distance" in infos[0]
     vec.close()
 
@@ -248,7 +248,7 @@ def test_subproc_vec_env_images():
     vec.seed(0)
     obs = vec.reset()
     for _ in range(10):
-        obs, rewards, dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
+        obs, _rewards, _dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
     assert obs["observation"].shape == (2, 48, 48, 3)
     assert obs["observation"].std() > 0 and "state_desired_goal" in infos[1]
     vec.close()
@@ -281,7 +281,7 @@ def test_every_fetch_task_builds_and_steps_without_touching_gymnasium_robotics(t
     env = make_fetch_env(task)
     obs, _ = env.reset(seed=0)
     for _ in range(3):
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        obs, _reward, _terminated, _truncated, info = env.step(env.action_space.sample())
     assert set(obs) == {"observation", "achieved_goal", "desired_goal"} and "is_success" in info
     assert mujoco_utils.set_joint_qpos is before  # the fix is this env's own, not a global patch
     with pytest.raises(ValueError, match="task must be one of"):
@@ -291,7 +291,7 @@ def test_every_fetch_task_builds_and_steps_without_touching_gymnasium_robotics(t
 def test_fetch_reach_goal_image_shows_the_gripper_at_the_goal():
     env = gym.make("SkewFit/VisualFetchReach-v0")
     wrapper = get_image_goal_wrapper(env)
-    obs, info = env.reset(seed=0)
+    obs, _info = env.reset(seed=0)
     model, data = wrapper.sim_model, wrapper.sim_data
     state = get_sim_state(model, data)
     rng = np.random.default_rng(0)

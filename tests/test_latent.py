@@ -5,16 +5,16 @@ import os
 import numpy as np
 import pytest
 import torch as th
+from cli_helpers import run_cli
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
 from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
 from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback, build_density_model
+from sb3_skewfit.vae import ConvVAE, save_vae
 from sb3_skewfit.vec_env import LatentGoalVecEnv
 from sb3_skewfit.vec_env.latent_goal import latent_distance_reward
-from sb3_skewfit.vae import ConvVAE, save_vae
-from cli_helpers import run_cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 EP_LEN = 100  # Table 3 path length of the door
@@ -31,9 +31,7 @@ def make_latent_env(n_envs=2, latent_dim=4, source="skewed", env_kwargs=None, se
 
 
 def make_buffer(venv, size=1000, **kwargs):
-    return LatentSkewFitReplayBuffer(
-        size, venv.observation_space, venv.action_space, env=venv, n_envs=venv.num_envs, **kwargs
-    )
+    return LatentSkewFitReplayBuffer(size, venv.observation_space, venv.action_space, env=venv, n_envs=venv.num_envs, **kwargs)
 
 
 def collect(venv, buffer, n_steps, seed=0):
@@ -138,8 +136,16 @@ def test_eval_env_keeps_env_goal_images():
 def test_refresh_reencodes_all_frames_and_rewards_follow_current_latents():
     th.manual_seed(0)
     venv = make_latent_env(n_envs=2)
-    buffer = make_buffer(venv, rollout_goal_fraction=0.25, future_goal_fraction=0.25, skewed_goal_fraction=0.25,
-                         prior_goal_fraction=0.25, alpha=-1.0, n_importance_samples=2, refresh_chunk_size=64)
+    buffer = make_buffer(
+        venv,
+        rollout_goal_fraction=0.25,
+        future_goal_fraction=0.25,
+        skewed_goal_fraction=0.25,
+        prior_goal_fraction=0.25,
+        alpha=-1.0,
+        n_importance_samples=2,
+        refresh_chunk_size=64,
+    )
     collect(venv, buffer, 130)  # one complete episode per env and one in progress
     stored, enc = stored_latents_and_encodings(buffer, venv.vae)
     for key in stored:
@@ -174,8 +180,9 @@ def test_refresh_reencodes_all_frames_and_rewards_follow_current_latents():
 def test_refresh_precision_reaches_the_vae_and_stays_close():
     """log_prob_precision is passed to the VAE; bfloat16 log q stays within the Monte-Carlo noise."""
     venv = make_latent_env(n_envs=1)
-    buffers = {p: make_buffer(venv, alpha=-1.0, n_importance_samples=4, log_prob_precision=p, seed=0)
-               for p in ("float32", "bfloat16")}
+    buffers = {
+        p: make_buffer(venv, alpha=-1.0, n_importance_samples=4, log_prob_precision=p, seed=0) for p in ("float32", "bfloat16")
+    }
     collect(venv, list(buffers.values()), EP_LEN + 5)
     seen = []
     original = venv.vae.log_prob
@@ -194,8 +201,14 @@ def test_refresh_precision_reaches_the_vae_and_stays_close():
 
 def test_hazan_reward_adds_minus_log_density():
     venv = make_latent_env(n_envs=1)
-    kwargs = dict(rollout_goal_fraction=1.0, future_goal_fraction=0.0, skewed_goal_fraction=0.0, alpha=0.0,
-                  n_importance_samples=2, seed=0)
+    kwargs = dict(
+        rollout_goal_fraction=1.0,
+        future_goal_fraction=0.0,
+        skewed_goal_fraction=0.0,
+        alpha=0.0,
+        n_importance_samples=2,
+        seed=0,
+    )
     plain, hazan = make_buffer(venv, **kwargs), make_buffer(venv, hazan_lambda=0.1, **kwargs)
     collect(venv, [plain, hazan], EP_LEN + 20)
     plain.refresh(venv.vae)
@@ -267,9 +280,16 @@ def test_first_episode_gets_an_exploration_goal(source):
     """learn() resets before the callback attaches the buffer: the first episode's goal is still
     an exploration goal (the prior while the buffer is empty), not the env's goal image."""
     venv = make_latent_env(n_envs=2, latent_dim=4, source=source)
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
-                learning_starts=1000, buffer_size=500, policy_kwargs=dict(net_arch=[8]), seed=0)
+    model = SAC(
+        "MultiInputPolicy",
+        venv,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
+        learning_starts=1000,
+        buffer_size=500,
+        policy_kwargs=dict(net_arch=[8]),
+        seed=0,
+    )
     env_goal_images = np.stack(venv.venv.get_attr("goal_image"))
     model.learn(10, callback=tiny_callback())
     assert venv.n_exploration_goals == 2 and venv.steps_since_reset == 5
@@ -291,19 +311,32 @@ def test_latent_mode_under_subproc_and_vecnormalize(wrapping):
     if wrapping == "subproc":
         # "module:id": a forkserver worker imports the registration itself (the CLI's workers
         # get it from the preloaded __main__, sb3_skewfit.cli).
-        images = make_vec_env(f"sb3_skewfit.envs:{ENV_ID}", n_envs=2, seed=0, vec_env_cls=SubprocVecEnv,
-                              vec_env_kwargs=dict(start_method="forkserver"))
+        images = make_vec_env(
+            f"sb3_skewfit.envs:{ENV_ID}",
+            n_envs=2,
+            seed=0,
+            vec_env_cls=SubprocVecEnv,
+            vec_env_kwargs=dict(start_method="forkserver"),
+        )
     else:
         images = make_vec_env(ENV_ID, n_envs=1, seed=0)
     latent_env = LatentGoalVecEnv(images, latent_dim=4, source="skewed", seed=0)
     env = VecNormalize(latent_env, norm_reward=False) if wrapping == "vecnormalize" else latent_env
     n_envs = env.num_envs
-    callback = VAETrainingCallback(schedule=[{"until": None, "every": 100, "batches": 2}], batch_size=16,
-                                   start_step=EP_LEN * n_envs, model_class="conv")
-    model = SAC("MultiInputPolicy", env, replay_buffer_class=LatentSkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
-                learning_starts=EP_LEN * n_envs + 20, batch_size=32, buffer_size=2000,
-                policy_kwargs=dict(net_arch=[16, 16]), seed=0)
+    callback = VAETrainingCallback(
+        schedule=[{"until": None, "every": 100, "batches": 2}], batch_size=16, start_step=EP_LEN * n_envs, model_class="conv"
+    )
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
+        learning_starts=EP_LEN * n_envs + 20,
+        batch_size=32,
+        buffer_size=2000,
+        policy_kwargs=dict(net_arch=[16, 16]),
+        seed=0,
+    )
     try:
         model.learn(EP_LEN * n_envs + 120, callback=callback)
         buffer = model.replay_buffer
@@ -313,8 +346,7 @@ def test_latent_mode_under_subproc_and_vecnormalize(wrapping):
             assert_latents_equal(stored[key], enc[key], err_msg=key)  # raw latents of the worker frames
         raw = buffer.sample(256)
         z_next, z_goal = raw.next_observations["achieved_goal"].numpy(), raw.observations["desired_goal"].numpy()
-        np.testing.assert_allclose(raw.rewards.numpy().ravel(), -np.linalg.norm(z_next - z_goal, axis=1),
-                                   rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(raw.rewards.numpy().ravel(), -np.linalg.norm(z_next - z_goal, axis=1), rtol=1e-5, atol=1e-6)
         if wrapping == "vecnormalize":
             rng_state = buffer.rng.bit_generator.state  # p_skewed draws use the buffer's own generator
             np.random.seed(0)
@@ -337,11 +369,20 @@ def test_best_model_by_true_metric_with_its_vae(tmp_path):
 
     venv = make_latent_env(n_envs=1, latent_dim=4, source="skewed")
     eval_env = make_latent_env(n_envs=1, latent_dim=4, env_kwargs=dict(eval_goals=True, n_eval_goals=3), seed=1)
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
-                replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
-                learning_starts=150, batch_size=32, buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]), seed=0)
-    evaluation = GoalEvalCallback(eval_env, eval_freq=100, n_eval_episodes=2, log_path=str(tmp_path),
-                                  best_model_save_path=str(tmp_path), verbose=0)
+    model = SAC(
+        "MultiInputPolicy",
+        venv,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(alpha=-0.5, n_importance_samples=2),
+        learning_starts=150,
+        batch_size=32,
+        buffer_size=2000,
+        policy_kwargs=dict(net_arch=[16, 16]),
+        seed=0,
+    )
+    evaluation = GoalEvalCallback(
+        eval_env, eval_freq=100, n_eval_episodes=2, log_path=str(tmp_path), best_model_save_path=str(tmp_path), verbose=0
+    )
     model.learn(500, callback=[tiny_callback(), evaluation])
     data = np.load(tmp_path / "evaluations.npz")
     per_eval = data["final_angle_difference"].mean(axis=1)
@@ -420,9 +461,15 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
         # The buffer pickles with its frames and latents (save_replay_buffer / load_replay_buffer).
         model.save_replay_buffer(tmp_path / "buffer.pkl")
         resumed_env = make_latent_env(n_envs=1, latent_dim=4, seed=2)
-        resumed = SAC("MultiInputPolicy", resumed_env, replay_buffer_class=LatentSkewFitReplayBuffer,
-                      replay_buffer_kwargs=dict(alpha=-0.5), learning_starts=10_000,
-                      buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]))
+        resumed = SAC(
+            "MultiInputPolicy",
+            resumed_env,
+            replay_buffer_class=LatentSkewFitReplayBuffer,
+            replay_buffer_kwargs=dict(alpha=-0.5),
+            learning_starts=10_000,
+            buffer_size=2000,
+            policy_kwargs=dict(net_arch=[16, 16]),
+        )
         resumed.load_replay_buffer(tmp_path / "buffer.pkl")
         loaded = resumed.replay_buffer
         b, e = buffer.live_slots()
@@ -431,7 +478,7 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
             np.testing.assert_array_equal(loaded.frames.get(key, b, e), buffer.frames.get(key, b, e))
         # Resuming loads the saved VAE into the new env's wrapper and re-encodes its observation.
         resumed.learn(1, callback=tiny_callback(load_path=str(tmp_path / "vae.pt")), reset_num_timesteps=False)
-        for a, c in zip(venv.vae.state_dict().values(), resumed_env.vae.state_dict().values()):
+        for a, c in zip(venv.vae.state_dict().values(), resumed_env.vae.state_dict().values(), strict=False):
             th.testing.assert_close(a, c)
         assert_latents_equal(resumed._last_obs["observation"], venv.encode(resumed_env.frames))
 
@@ -442,7 +489,7 @@ def test_bad_inputs_are_clear(tmp_path):
     venv = make_latent_env(n_envs=1, latent_dim=4)
     with pytest.raises(ValueError, match="alpha must be a number <= 0"):
         make_buffer(venv, alpha=0.5)
-    with pytest.raises(ValueError, match="needs the env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv"):
+    with pytest.raises(ValueError, match=r"needs the env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv"):
         raw = make_vec_env(ENV_ID, n_envs=1)
         LatentSkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=raw)
     with pytest.raises(TypeError, match="use replay_buffer_class=LatentSkewFitReplayBuffer"):
@@ -451,9 +498,17 @@ def test_bad_inputs_are_clear(tmp_path):
         build_density_model(venv.observation_space["achieved_goal"], "conv")
     # A saved VAE whose latent size differs from the env's LatentGoalVecEnv.
     save_vae(tmp_path / "vae.pt", ConvVAE(latent_dim=8))
-    model = SAC("MultiInputPolicy", venv, replay_buffer_class=LatentSkewFitReplayBuffer,
-                learning_starts=10, buffer_size=200, policy_kwargs=dict(net_arch=[8]))
-    with pytest.raises(ValueError, match=r"has latent_dim 8, beta 1.0, recon_reduction sum but the LatentGoalVecEnv has latent_dim 4"):
+    model = SAC(
+        "MultiInputPolicy",
+        venv,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        learning_starts=10,
+        buffer_size=200,
+        policy_kwargs=dict(net_arch=[8]),
+    )
+    with pytest.raises(
+        ValueError, match=r"has latent_dim 8, beta 1.0, recon_reduction sum but the LatentGoalVecEnv has latent_dim 4"
+    ):
         model.learn(1, callback=tiny_callback(load_path=str(tmp_path / "vae.pt")))
 
 
@@ -500,7 +555,8 @@ def test_visual_configs_follow_tables_2_and_3(algo):
 
 
 TINY = [
-    "--final-eval-episodes", "2",
+    "--final-eval-episodes",
+    "2",
     "-params",
     "policy_kwargs:dict(net_arch=[16,16])",
     "learning_starts:150",
@@ -510,13 +566,33 @@ TINY = [
 ]
 
 
-
-
 def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
-    result = run_cli(["train", "--algo", "sac", "--env", ENV_ID, "--variant", "cpu", "-n", "300", "-f", "logs",
-                      "--num-threads", "1",
-                      "--eval-freq", "300", "--eval-episodes", "2", "--eval-env-kwargs", "eval_goals:True",
-                      "n_eval_goals:4", *TINY], tmp_path)
+    result = run_cli(
+        [
+            "train",
+            "--algo",
+            "sac",
+            "--env",
+            ENV_ID,
+            "--variant",
+            "cpu",
+            "-n",
+            "300",
+            "-f",
+            "logs",
+            "--num-threads",
+            "1",
+            "--eval-freq",
+            "300",
+            "--eval-episodes",
+            "2",
+            "--eval-env-kwargs",
+            "eval_goals:True",
+            "n_eval_goals:4",
+            *TINY,
+        ],
+        tmp_path,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp_path / "logs" / "sac" / "SkewFit-VisualDoor-v0_1"
     assert (run_dir / "SkewFit-VisualDoor-v0.zip").is_file() and (run_dir / "vae.pt").is_file()
@@ -527,8 +603,9 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
     config = (run_dir / "SkewFit-VisualDoor-v0" / "config.yml").read_text()
     assert "alpha=-0.5" in config and "LatentSkewFitReplayBuffer" in config
     # enjoy encodes with the VAE saved beside the model.
-    result = run_cli(["enjoy", "--algo", "sac", "--env", ENV_ID, "-f", "logs", "--no-render", "-n", "110",
-                      "--num-threads", "1"], tmp_path)
+    result = run_cli(
+        ["enjoy", "--algo", "sac", "--env", ENV_ID, "-f", "logs", "--no-render", "-n", "110", "--num-threads", "1"], tmp_path
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     assert "Success rate" in result.stdout
 
@@ -541,8 +618,9 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
     ],
 )
 def test_cli_bad_config_is_one_line(params, message, tmp_path):
-    result = run_cli(["train", "--env", ENV_ID, "--variant", "cpu", "-n", "10", "--eval-freq", "-1", "-params", params],
-                     tmp_path)
+    result = run_cli(
+        ["train", "--env", ENV_ID, "--variant", "cpu", "-n", "10", "--eval-freq", "-1", "-params", params], tmp_path
+    )
     assert result.returncode == 2, result.stderr[-2000:]
     assert message in result.stderr and "Traceback" not in result.stderr
     assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
@@ -559,8 +637,10 @@ def test_readme_pixel_example_runs():
     for old, new in [
         ("model.learn(100_000", "model.learn(250"),
         ("buffer_size=100_000, batch_size=1024, gradient_steps=2", "buffer_size=1000, batch_size=16, gradient_steps=1"),
-        ("learning_starts=10_000, policy_kwargs=dict(net_arch=[400, 300])",
-         "learning_starts=120, policy_kwargs=dict(net_arch=[8])"),
+        (
+            "learning_starts=10_000, policy_kwargs=dict(net_arch=[400, 300])",
+            "learning_starts=120, policy_kwargs=dict(net_arch=[8])",
+        ),
         ('schedule="c5_1", start_step=10_000', "schedule=[dict(until=None, every=100, batches=2)], start_step=100"),
         ("eval_freq=5000, n_eval_episodes=20", "eval_freq=250, n_eval_episodes=1"),
         ("env_kwargs=dict(eval_goals=True)", "env_kwargs=dict(eval_goals=True, n_eval_goals=2)"),

@@ -1,6 +1,5 @@
 """Every notebook in notebooks/ runs top to bottom without error (small budget)."""
 
-import os
 from pathlib import Path
 
 import pytest
@@ -20,9 +19,9 @@ def test_notebooks_are_found():
 def test_notebook_runs(path, monkeypatch):
     nb = nbformat.read(path, as_version=4)
     # Stored without outputs, so diffs stay readable and nothing stale is shown.
-    assert all(not cell.get("outputs") for cell in nb.cells if cell.cell_type == "code"), (
-        f"{path.name} is stored with outputs; clear them before committing"
-    )
+    assert all(
+        not cell.get("outputs") for cell in nb.cells if cell.cell_type == "code"
+    ), f"{path.name} is stored with outputs; clear them before committing"
     # The kernel inherits the environment: the notebooks read their budget from it.
     monkeypatch.setenv("SB3_SKEWFIT_NOTEBOOK_BUDGET", "small")
     monkeypatch.setenv("MPLBACKEND", "Agg")

@@ -10,7 +10,6 @@ import sys
 import time
 
 import pytest
-
 from cli_helpers import run_cli
 
 FAST = [
@@ -22,10 +21,39 @@ FAST = [
 
 
 def optimize(cwd, storage, study, trials=1):
-    return run_cli(["train", "--env", "SkewFit/FourRooms-v0", "-n", "300", "--optimize", "--n-trials", str(trials),
-                    "--n-jobs", "1", "--sampler", "random", "--pruner", "none", "--n-evaluations", "1",
-                    "--eval-episodes", "2", "--storage", storage, "--study-name", study, "--final-eval-episodes", "0",
-                    "--no-progress", "-params", *FAST], cwd, timeout=600)
+    return run_cli(
+        [
+            "train",
+            "--env",
+            "SkewFit/FourRooms-v0",
+            "-n",
+            "300",
+            "--optimize",
+            "--n-trials",
+            str(trials),
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--storage",
+            storage,
+            "--study-name",
+            study,
+            "--final-eval-episodes",
+            "0",
+            "--no-progress",
+            "-params",
+            *FAST,
+        ],
+        cwd,
+        timeout=600,
+    )
 
 
 def n_trials(storage, study):
@@ -69,17 +97,41 @@ def postgres(tmp_path):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    subprocess.run(as_user + [f"{bin_dir}/initdb", "-D", str(data), "-U", "postgres", "--auth=trust"],
-                   check=True, capture_output=True, timeout=120)
-    subprocess.run(as_user + [f"{bin_dir}/pg_ctl", "-D", str(data), "-l", os.path.join(root, "server.log"), "-w", "-o",
-                              f"-h 127.0.0.1 -p {port} -k {root}", "start"], check=True, capture_output=True, timeout=120)
+    subprocess.run(
+        [*as_user, f"{bin_dir}/initdb", "-D", str(data), "-U", "postgres", "--auth=trust"],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    subprocess.run(
+        [
+            *as_user,
+            f"{bin_dir}/pg_ctl",
+            "-D",
+            str(data),
+            "-l",
+            os.path.join(root, "server.log"),
+            "-w",
+            "-o",
+            f"-h 127.0.0.1 -p {port} -k {root}",
+            "start",
+        ],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
     try:
-        subprocess.run(as_user + [f"{bin_dir}/createdb", "-h", "127.0.0.1", "-p", str(port), "-U", "postgres", "optuna"],
-                       check=True, capture_output=True, timeout=60)
+        subprocess.run(
+            [*as_user, f"{bin_dir}/createdb", "-h", "127.0.0.1", "-p", str(port), "-U", "postgres", "optuna"],
+            check=True,
+            capture_output=True,
+            timeout=60,
+        )
         yield f"postgresql://postgres@127.0.0.1:{port}/optuna"
     finally:
-        subprocess.run(as_user + [f"{bin_dir}/pg_ctl", "-D", str(data), "-m", "fast", "-w", "stop"],
-                       capture_output=True, timeout=120)
+        subprocess.run(
+            [*as_user, f"{bin_dir}/pg_ctl", "-D", str(data), "-m", "fast", "-w", "stop"], capture_output=True, timeout=120
+        )
         shutil.rmtree(root, ignore_errors=True)
 
 
@@ -88,9 +140,21 @@ def test_two_searches_share_one_study_in_postgresql(tmp_path, postgres):
     (tmp_path / "b").mkdir()
     # As the README says: create the study once (its tables must not be created by two at once),
     # then every machine runs the same command in its own folder against the one database, at once.
-    created = subprocess.run([os.path.join(os.path.dirname(sys.executable), "optuna"), "create-study", "--storage",
-                              postgres, "--study-name", "shared", "--direction", "maximize"],
-                             capture_output=True, text=True, timeout=120)
+    created = subprocess.run(
+        [
+            os.path.join(os.path.dirname(sys.executable), "optuna"),
+            "create-study",
+            "--storage",
+            postgres,
+            "--study-name",
+            "shared",
+            "--direction",
+            "maximize",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert created.returncode == 0, created.stderr[-2000:]
     procs = []
     start = time.time()
@@ -98,14 +162,42 @@ def test_two_searches_share_one_study_in_postgresql(tmp_path, postgres):
 
     for folder in ("a", "b"):
         env = dict(os.environ, PYTHONWARNINGS="ignore")
-        args = ["train", "--env", "SkewFit/FourRooms-v0", "-n", "300", "--optimize", "--n-trials", "1", "--n-jobs", "1",
-                "--sampler", "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "2",
-                "--storage", postgres, "--study-name", "shared", "--final-eval-episodes", "0", "--no-progress",
-                "-params", *FAST]
-        procs.append(subprocess.Popen(CLI + args, cwd=tmp_path / folder, env=env, stdout=subprocess.PIPE,
-                                      stderr=subprocess.STDOUT, text=True))
+        args = [
+            "train",
+            "--env",
+            "SkewFit/FourRooms-v0",
+            "-n",
+            "300",
+            "--optimize",
+            "--n-trials",
+            "1",
+            "--n-jobs",
+            "1",
+            "--sampler",
+            "random",
+            "--pruner",
+            "none",
+            "--n-evaluations",
+            "1",
+            "--eval-episodes",
+            "2",
+            "--storage",
+            postgres,
+            "--study-name",
+            "shared",
+            "--final-eval-episodes",
+            "0",
+            "--no-progress",
+            "-params",
+            *FAST,
+        ]
+        procs.append(
+            subprocess.Popen(
+                CLI + args, cwd=tmp_path / folder, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+            )
+        )
     outputs = [p.communicate(timeout=600)[0] for p in procs]
-    for p, out in zip(procs, outputs):
+    for p, out in zip(procs, outputs, strict=False):
         assert p.returncode == 0, out[-3000:]
     assert n_trials(postgres, "shared") == 2, f"after {time.time() - start:.0f}s"
 

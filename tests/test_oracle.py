@@ -14,8 +14,7 @@ from sb3_skewfit.skew import truncate_weights
 # 0.5 (last buffer entropy: margins 0.057 / 0.089 on seeds 0 / 1; mean goal entropy over the last 4
 # iterations: 0.10 / 0.12; at 8 iterations seed 0 does not separate yet). App. C.2 uses 1000 goals
 # and 1000 batches of 256.
-SMALL_BUDGET = dict(iterations=12, goals_per_iteration=250, vae_batches=100, batch_size=128,
-                    init_batches=200)
+SMALL_BUDGET = dict(iterations=12, goals_per_iteration=250, vae_batches=100, batch_size=128, init_batches=200)
 
 
 def small_config(**kwargs) -> OracleConfig:
@@ -62,13 +61,12 @@ def test_results_are_complete_and_normalised(alpha_comparison):
 def test_same_seed_same_results():
     config = small_config(iterations=2, vae_batches=5, init_batches=5, goals_per_iteration=50)
     a, b = run_oracle(config), run_oracle(config)
-    for ra, rb in zip(a["iterations"], b["iterations"]):
+    for ra, rb in zip(a["iterations"], b["iterations"], strict=False):
         assert ra["entropy_goals"] == rb["entropy_goals"] and ra["vae_loss"] == rb["vae_loss"]
 
 
 def test_buffer_capacity_keeps_the_most_recent_states():
-    run = run_oracle(small_config(iterations=3, vae_batches=2, init_batches=2, goals_per_iteration=400,
-                                  buffer_capacity=1200))
+    run = run_oracle(small_config(iterations=3, vae_batches=2, init_batches=2, goals_per_iteration=400, buffer_capacity=1200))
     assert [r["buffer_size"] for r in run["iterations"]] == [1200, 1200, 1200]
 
 
@@ -87,16 +85,37 @@ def test_truncate_weights():
         assert out.sum() == pytest.approx(1.0)
         assert out.max() * out.size == pytest.approx(ratio)
         assert np.all(np.diff(out[np.argsort(heavy)]) >= -1e-15)
-    run = run_oracle(small_config(iterations=2, vae_batches=5, init_batches=5, goals_per_iteration=50,
-                                  max_weight_ratio=3.0))
+    run = run_oracle(small_config(iterations=2, vae_batches=5, init_batches=5, goals_per_iteration=50, max_weight_ratio=3.0))
     assert all(r["max_weight_ratio_observed"] <= 3.0 + 1e-9 for r in run["iterations"])
 
 
 def test_cli_writes_json_and_png(tmp_path):
     out, png = tmp_path / "out.json", tmp_path / "out.png"
-    main(["--alpha", "-1", "--compare", "0", "--iterations", "2", "--goals-per-iteration", "50",
-          "--vae-batches", "5", "--init-batches", "5", "--batch-size", "32", "--seed", "3",
-          "--output", str(out), "--png", str(png), "--quiet"])
+    main(
+        [
+            "--alpha",
+            "-1",
+            "--compare",
+            "0",
+            "--iterations",
+            "2",
+            "--goals-per-iteration",
+            "50",
+            "--vae-batches",
+            "5",
+            "--init-batches",
+            "5",
+            "--batch-size",
+            "32",
+            "--seed",
+            "3",
+            "--output",
+            str(out),
+            "--png",
+            str(png),
+            "--quiet",
+        ]
+    )
     results = json.loads(out.read_text())
     assert [r["config"]["alpha"] for r in results["runs"]] == [-1.0, 0.0]
     assert all(r["config"]["seed"] == 3 and r["config"]["vae_batches"] == 5 for r in results["runs"])
@@ -160,8 +179,25 @@ def test_cli_reports_bad_alpha_in_one_line_and_exits_2(capsys):
 
 def test_oracle_takes_a_layout(tmp_path):
     out = tmp_path / "serpentine.json"
-    main(["--iterations", "1", "--goals-per-iteration", "50", "--vae-batches", "5", "--init-batches", "5",
-          "--batch-size", "32", "--env-kwargs", "walls:serpentine", "--output", str(out), "--quiet"])
+    main(
+        [
+            "--iterations",
+            "1",
+            "--goals-per-iteration",
+            "50",
+            "--vae-batches",
+            "5",
+            "--init-batches",
+            "5",
+            "--batch-size",
+            "32",
+            "--env-kwargs",
+            "walls:serpentine",
+            "--output",
+            str(out),
+            "--quiet",
+        ]
+    )
     run = json.loads(out.read_text())["runs"][0]
     from sb3_skewfit.envs.walls import serpentine_walls
 

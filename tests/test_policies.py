@@ -7,6 +7,8 @@ from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
 from sb3_skewfit.policies import BoundedCombinedExtractor
+import functools
+import operator
 
 
 def test_bounded_keys_map_onto_unit_box_and_unbounded_pass_through():
@@ -25,7 +27,9 @@ def test_bounded_keys_map_onto_unit_box_and_unbounded_pass_through():
         "latent": th.tensor([[[7.0, -3.0]]]),
     }
     expected = {"observation": [-1.0, 0.5], "desired_goal": [1.0, 0.0], "latent": [7.0, -3.0]}
-    np.testing.assert_allclose(extractor(obs).numpy(), [sum((expected[k] for k in space.spaces), [])])
+    np.testing.assert_allclose(
+        extractor(obs).numpy(), [functools.reduce(operator.iadd, (expected[k] for k in space.spaces), [])]
+    )
 
 
 def test_rejects_images():
@@ -36,7 +40,13 @@ def test_rejects_images():
 
 def test_sac_trains_with_it_on_four_rooms():
     env = make_vec_env("SkewFit/FourRooms-v0", n_envs=1, seed=0)
-    model = SAC("MultiInputPolicy", env, learning_starts=50, batch_size=32, seed=0,
-                policy_kwargs=dict(net_arch=[16, 16], features_extractor_class=BoundedCombinedExtractor))
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        learning_starts=50,
+        batch_size=32,
+        seed=0,
+        policy_kwargs=dict(net_arch=[16, 16], features_extractor_class=BoundedCombinedExtractor),
+    )
     model.learn(80)
     assert isinstance(model.actor.features_extractor, BoundedCombinedExtractor)

@@ -10,9 +10,13 @@ def test_readme_drop_in_example_runs():
     text = README.read_text()
     block = re.search(r"## Drop-in buffer for an existing SB3 script\n\n```python\n(.*?)```", text, re.S).group(1)
     # Same code, a budget that fits a unit test.
-    code = block.replace("model.learn(20_000", "model.learn(1_200").replace('schedule="four_rooms"',
-        'schedule=[dict(until=None, every=500, batches=10)]')
-    code = code.replace("learning_starts=1000,", "learning_starts=300, policy_kwargs=dict(net_arch=[32, 32]), batch_size=64, buffer_size=10_000,")
+    code = block.replace("model.learn(20_000", "model.learn(1_200").replace(
+        'schedule="four_rooms"', "schedule=[dict(until=None, every=500, batches=10)]"
+    )
+    code = code.replace(
+        "learning_starts=1000,",
+        "learning_starts=300, policy_kwargs=dict(net_arch=[32, 32]), batch_size=64, buffer_size=10_000,",
+    )
     assert code != block
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)

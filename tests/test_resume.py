@@ -8,17 +8,25 @@ import sys
 import numpy as np
 import pytest
 import torch as th
+from cli_helpers import run_cli as _run_cli
 from stable_baselines3.common.save_util import load_from_pkl
 
 from sb3_skewfit import cli
 from sb3_skewfit.callbacks import VAETrainingCallback
 from sb3_skewfit.vae import load_vae, save_vae
-from cli_helpers import run_cli as _run_cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 TINY = [
-    "--final-eval-episodes", "2",
-    "--variant", "cpu", "--num-threads", "1", "--eval-freq", "-1", "--verbose", "0",
+    "--final-eval-episodes",
+    "2",
+    "--variant",
+    "cpu",
+    "--num-threads",
+    "1",
+    "--eval-freq",
+    "-1",
+    "--verbose",
+    "0",
     "-params",
     "policy_kwargs:dict(net_arch=[16,16])",
     "learning_starts:150",
@@ -40,8 +48,24 @@ def digest(path):
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("resume")
-    result = run_cli(["train", "--env", ENV_ID, "-n", "400", "-f", "logs", "--save-freq", "200",
-                      "--save-replay-buffer", "--seed", "1", *TINY], tmp)
+    result = run_cli(
+        [
+            "train",
+            "--env",
+            ENV_ID,
+            "-n",
+            "400",
+            "-f",
+            "logs",
+            "--save-freq",
+            "200",
+            "--save-replay-buffer",
+            "--seed",
+            "1",
+            *TINY,
+        ],
+        tmp,
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp / "logs" / "sac" / "SkewFit-VisualDoor-v0_1"
     for name in ("rl_model_200_steps.zip", "rl_model_200_steps_vae.pt", "rl_model_replay_buffer_200_steps.pkl", "vae.pt"):
@@ -61,11 +85,16 @@ def test_resume_restores_buffer_vae_optimizer_and_schedule(trained, monkeypatch)
     def snapshot(self):
         buf = self.buffer
         seen.update(
-            frames=buf.frames.next_frames.copy(), latents=buf.next_observations["observation"].copy(),
-            log_density=buf.log_density.copy(), pos=buf.pos, skew_active=buf.skew_active,
+            frames=buf.frames.next_frames.copy(),
+            latents=buf.next_observations["observation"].copy(),
+            log_density=buf.log_density.copy(),
+            pos=buf.pos,
+            skew_active=buf.skew_active,
             vae={k: v.clone() for k, v in self.vae.state_dict().items()},
-            optimizer=copy.deepcopy(self.optimizer.state_dict()), last_train_step=self.last_train_step,
-            n_trainings=self.n_trainings, num_timesteps=self.model.num_timesteps,
+            optimizer=copy.deepcopy(self.optimizer.state_dict()),
+            last_train_step=self.last_train_step,
+            n_trainings=self.n_trainings,
+            num_timesteps=self.model.num_timesteps,
             encoder_is_env_vae=self.vae is self.latent_env.vae,
         )
         original(self)
@@ -74,8 +103,22 @@ def test_resume_restores_buffer_vae_optimizer_and_schedule(trained, monkeypatch)
     monkeypatch.chdir(tmp)
     monkeypatch.setenv("SB3_SKEWFIT_CACHE", str(tmp / "cache"))
     monkeypatch.setattr(sys, "argv", sys.argv[:1])
-    cli.main(["train", "--env", ENV_ID, "-n", "200", "-f", "logs", "--save-freq", "100",
-              "-i", str(run_dir / "rl_model_200_steps.zip"), *TINY])
+    cli.main(
+        [
+            "train",
+            "--env",
+            ENV_ID,
+            "-n",
+            "200",
+            "-f",
+            "logs",
+            "--save-freq",
+            "100",
+            "-i",
+            str(run_dir / "rl_model_200_steps.zip"),
+            *TINY,
+        ]
+    )
 
     # The replay buffer of the checkpoint (not the run's final one): frames, latents, priorities.
     np.testing.assert_array_equal(seen["frames"], saved_buffer.frames.next_frames)

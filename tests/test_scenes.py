@@ -52,7 +52,7 @@ def test_compile_errors_name_the_scene_and_file(tmp_path):
         load_scene_model(bad)
     path = tmp_path / "bad.xml"
     path.write_text("<mujoco><worldbody><geom type='sphere'/></worldbody>")
-    with pytest.raises(SceneCompileError, match="bad.xml"):
+    with pytest.raises(SceneCompileError, match=r"bad.xml"):
         PusherEnv(model_path=path)
 
 
@@ -66,12 +66,12 @@ def test_model_file_without_required_names():
 def test_check_env_and_time_limit(env_id):
     env = gym.make(env_id)
     check_env(env.unwrapped, warn=False)
-    obs, info = env.reset(seed=0)
+    obs, _info = env.reset(seed=0)
     for key in ("observation", "achieved_goal", "desired_goal"):
         assert env.observation_space[key].contains(obs[key])
     steps, truncated = 0, False
     while not truncated:
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        obs, _reward, terminated, truncated, _info = env.step(env.action_space.sample())
         assert not terminated  # episodes end by the time limit only
         assert env.observation_space.contains(obs)
         steps += 1
@@ -96,7 +96,7 @@ def test_vectorised_reward_and_metrics(cls):
 
 def test_pusher_metrics_match_state():
     env = PusherEnv()
-    obs, info = env.reset(seed=0)
+    _obs, info = env.reset(seed=0)
     state, goal = env.achieved_state(), env.goal
     assert info["puck_distance"] == pytest.approx(np.linalg.norm(state[2:] - goal[2:]))
     assert info["hand_distance"] == pytest.approx(np.linalg.norm(state[:2] - goal[:2]))
@@ -221,7 +221,7 @@ def test_ant_goal_env():
     assert obs["observation"].shape == (29,)  # App. D
     assert env.action_space.shape == (8,)
     np.testing.assert_allclose(obs["achieved_goal"], obs["observation"][:2])
-    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    obs, reward, _terminated, _truncated, info = env.step(env.action_space.sample())
     assert reward == pytest.approx(-np.linalg.norm(obs["achieved_goal"] - obs["desired_goal"]), rel=1e-6)
     assert info["xy_distance"] == pytest.approx(-reward, rel=1e-5)
     with pytest.raises(ValueError, match="outside the goal space"):
@@ -248,7 +248,7 @@ def test_dummy_vec_env_state():
     obs = vec.reset()
     assert obs["observation"].shape == (2, 4)
     for _ in range(60):
-        obs, rewards, dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
+        obs, _rewards, _dones, infos = vec.step(np.stack([vec.action_space.sample() for _ in range(2)]))
     assert "puck_distance" in infos[0]
     vec.close()
 

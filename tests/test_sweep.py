@@ -10,10 +10,10 @@ import time
 
 import pytest
 import yaml
+from cli_helpers import CLI, run_cli
 
 from sb3_skewfit.sweep import LOCK_STALE_S, RunLock, Sweep, SweepError, newest_checkpoint, report
 from sb3_skewfit.sweep.runs import _lock_is_stale
-from cli_helpers import CLI, run_cli
 
 # A tiny network and VAE schedule: a 600-step run takes seconds.
 TINY_PARAMS = [
@@ -52,22 +52,25 @@ def test_sweep_file_gives_every_combination(tmp_path):
     assert sweep.out == os.path.join("logs", "sweeps", "tiny")
     b = next(r for r in runs if r.override == "b" and r.variant == "mle" and r.algo == "td3")
     cmd = b.train_command("LOGS")
-    assert cmd[cmd.index("-params") + 1:] == ["gamma:0.9"]
-    assert ["--variant", "mle"] == cmd[cmd.index("--variant"):cmd.index("--variant") + 2]
+    assert cmd[cmd.index("-params") + 1 :] == ["gamma:0.9"]
+    assert ["--variant", "mle"] == cmd[cmd.index("--variant") : cmd.index("--variant") + 2]
     assert cmd[cmd.index("-n") + 1] == "600" and cmd[cmd.index("-f") + 1] == "LOGS"
     resumed = b.train_command("LOGS", resume_from="m.zip", steps=200)
     assert resumed[resumed.index("-i") + 1] == "m.zip" and resumed[resumed.index("-n") + 1] == "200"
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"seeds": []}, "seeds is empty"),
-    ({"seeds": [0, "one"]}, "seeds must be integers"),
-    ({"n_timesteps": 0}, "n_timesteps must be an integer >= 1"),
-    ({"overrides": {"bad name": []}}, "override name 'bad name'"),
-    ({"overrides": {"a": ["gamma=0.9"]}}, "list of -params values 'key:value'"),
-    ({"train_args": ["--seed", "3"]}, "train_args may not set --seed"),
-    ({"colour": "red"}, r"unknown keys \['colour'\]"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"seeds": []}, "seeds is empty"),
+        ({"seeds": [0, "one"]}, "seeds must be integers"),
+        ({"n_timesteps": 0}, "n_timesteps must be an integer >= 1"),
+        ({"overrides": {"bad name": []}}, "override name 'bad name'"),
+        ({"overrides": {"a": ["gamma=0.9"]}}, "list of -params values 'key:value'"),
+        ({"train_args": ["--seed", "3"]}, "train_args may not set --seed"),
+        ({"colour": "red"}, r"unknown keys \['colour'\]"),
+    ],
+)
 def test_bad_sweep_files_are_refused_in_one_line(tmp_path, change, message):
     with pytest.raises(SweepError, match=message):
         Sweep.from_file(str(tiny_sweep(tmp_path, **change)))
@@ -109,13 +112,14 @@ def attempts(run_dir):
 def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path):
     path = tiny_sweep(tmp_path)
     out = tmp_path / "out"
-    cmd = CLI + ["sweep", str(path), "--out", str(out), "--jobs", "2"]
+    cmd = [*CLI, "sweep", str(path), "--out", str(out), "--jobs", "2"]
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     runs = [out / "runs" / r.run_id for r in Sweep.from_file(str(path), out=str(out)).runs()]
 
     # A stopped machine: the sweep and its trainings are killed at once, after the first checkpoint set.
-    sweep = subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                             start_new_session=True)
+    sweep = subprocess.Popen(
+        cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
+    )
     deadline = time.time() + 300
     while time.time() < deadline and not all(list(r.glob("logs/sac/*/rl_model_200_steps.complete")) for r in runs):
         assert sweep.poll() is None, sweep.stdout.read().decode()[-3000:]
@@ -185,11 +189,21 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
     node = ["--node-ip-address", "127.0.0.1", "--num-cpus", "1", "--disable-usage-stats"]
     worker = None
     try:
-        head = subprocess.run([ray_bin, "start", "--head", "--port", str(port), "--include-dashboard", "false",
-                               "--temp-dir", temp, *node], env=env, capture_output=True, text=True, timeout=180)
+        head = subprocess.run(
+            [ray_bin, "start", "--head", "--port", str(port), "--include-dashboard", "false", "--temp-dir", temp, *node],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=180,
+        )
         assert head.returncode == 0, head.stdout[-2000:] + head.stderr[-2000:]
-        worker = subprocess.Popen([ray_bin, "start", "--address", address, "--block", *node], env=env,
-                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        worker = subprocess.Popen(
+            [ray_bin, "start", "--address", address, "--block", *node],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         deadline = time.time() + 120
         while True:  # `ray status` lists each active node as " 1 node_<id>"
             status = subprocess.run([ray_bin, "status", "--address", address], env=env, capture_output=True, text=True)
@@ -201,12 +215,17 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
         path = tiny_sweep(tmp_path, variants=[None], seeds=[0, 1, 2], n_timesteps=1200, save_freq=200)
         out = tmp_path / "out"
         runs = [out / "runs" / r.run_id for r in Sweep.from_file(str(path), out=str(out)).runs()]
-        sweep = subprocess.Popen(CLI + ["sweep", str(path), "--out", str(out), "--ray-address", address], cwd=tmp_path,
-                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        sweep = subprocess.Popen(
+            [*CLI, "sweep", str(path), "--out", str(out), "--ray-address", address],
+            cwd=tmp_path,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         # Both nodes busy, each run past a checkpoint: then the second node dies (with its trainings).
         deadline = time.time() + 600
-        while sum(bool(list(r.glob("logs/sac/*/rl_model_*_steps.complete"))) and (r / ".lock").exists()
-                  for r in runs) < 2:
+        while sum(bool(list(r.glob("logs/sac/*/rl_model_*_steps.complete"))) and (r / ".lock").exists() for r in runs) < 2:
             assert sweep.poll() is None and time.time() < deadline, sweep.stdout.read()[-3000:]
             time.sleep(0.5)
         os.killpg(worker.pid, signal.SIGKILL)
@@ -215,7 +234,7 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
         assert sweep.returncode == 0, output[-3000:]
         assert "3 trained" in output, output[-3000:]
         starts = [attempts(r) for r in runs]
-        for r, s in zip(runs, starts):
+        for r, s in zip(runs, starts, strict=False):
             assert json.loads((r / "result.json").read_text())["final"]["num_timesteps"] == 1200
             assert s.count("fresh") == 1, s
         assert any(len(s) == 2 and s[1].startswith("resumed at ") for s in starts), starts  # the run on the lost node

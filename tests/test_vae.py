@@ -56,8 +56,7 @@ def test_mlp_shapes(latent_dim):
 
 def test_mlp_architecture_follows_app_c2():
     model = MlpVAE(2)
-    linear_shapes = lambda seq: [(m.in_features, m.out_features)  # noqa: E731
-                                 for m in seq if isinstance(m, torch.nn.Linear)]
+    linear_shapes = lambda seq: [(m.in_features, m.out_features) for m in seq if isinstance(m, torch.nn.Linear)]  # noqa: E731
     assert linear_shapes(model.encoder) == [(2, 400), (400, 300)]
     assert linear_shapes(model.decoder) == [(8, 400), (400, 300), (300, 2)]
     assert model.latent_dim == 8 and model.decoder_std == 0.1
@@ -114,8 +113,7 @@ HALF_RANGE = 10.0  # data in [-10, 10]^2
 
 
 def linear_gaussian_vae(mu_shift: float = 0.0, logvar_offset: float = 0.0) -> MlpVAE:
-    model = MlpVAE(2, latent_dim=1, hidden_sizes=(), decoder_std=SIGMA,
-                   input_low=-HALF_RANGE, input_high=HALF_RANGE)
+    model = MlpVAE(2, latent_dim=1, hidden_sizes=(), decoder_std=SIGMA, input_low=-HALF_RANGE, input_high=HALF_RANGE)
     v = 1.0 / (1.0 + A.dot(A) / SIGMA**2)
     with torch.no_grad():
         model.mu_head.weight.copy_((v * A / SIGMA**2)[None])
@@ -178,8 +176,7 @@ def reference_log_prob(model, x, eps, estimator):
     for i in range(eps.shape[0]):
         z = mu + std * eps[i]
         mean = model.decode(z)
-        log_px_z = Normal(mean.flatten(1), math.exp(model.decoder_log_std)).log_prob(
-            x_norm.flatten(1)).sum(-1)
+        log_px_z = Normal(mean.flatten(1), math.exp(model.decoder_log_std)).log_prob(x_norm.flatten(1)).sum(-1)
         log_pz = Normal(0.0, 1.0).log_prob(z).sum(-1)
         log_qz = Normal(mu, std).log_prob(z).sum(-1)
         log_w.append(log_pz + log_px_z - log_qz)
@@ -195,8 +192,7 @@ def reference_log_prob(model, x, eps, estimator):
 @pytest.mark.parametrize("kind", ["mlp", "conv"])
 def test_vectorised_log_prob_matches_loop(kind, estimator):
     if kind == "mlp":
-        model = MlpVAE(3, latent_dim=4, hidden_sizes=(32, 16), input_low=[-1, -2, -3],
-                       input_high=[1, 2, 5])
+        model = MlpVAE(3, latent_dim=4, hidden_sizes=(32, 16), input_low=[-1, -2, -3], input_high=[1, 2, 5])
         x = torch.rand(13, 3) * 2 - 1
     else:
         model = ConvVAE(latent_dim=6)
@@ -239,8 +235,9 @@ def test_bfloat16_log_prob_close_to_float32(layout):
     mlp = MlpVAE(3, latent_dim=2, hidden_sizes=(16,))
     pts = torch.rand(20, 3)
     eps = torch.randn(10, 20, 2)
-    torch.testing.assert_close(mlp.log_prob(pts, eps=eps, precision="bfloat16"), mlp.log_prob(pts, eps=eps),
-                               rtol=0.0, atol=0.5)
+    torch.testing.assert_close(
+        mlp.log_prob(pts, eps=eps, precision="bfloat16"), mlp.log_prob(pts, eps=eps), rtol=0.0, atol=0.5
+    )
 
 
 def test_precision_names(monkeypatch):
@@ -276,8 +273,7 @@ def test_log_prob_finite_far_out_of_distribution():
     for estimator in ("iwae", "elbo"):
         assert torch.isfinite(model.log_prob(x, estimator=estimator, chunk_size=3)).all()
     conv = ConvVAE(latent_dim=4)
-    images = np.stack([np.zeros((48, 48, 3), np.uint8), np.full((48, 48, 3), 255, np.uint8),
-                       random_images(1)[0]])
+    images = np.stack([np.zeros((48, 48, 3), np.uint8), np.full((48, 48, 3), 255, np.uint8), random_images(1)[0]])
     assert torch.isfinite(conv.log_prob(images, chunk_size=2)).all()
     assert torch.isfinite(conv.log_prob(torch.full((2, 3, 48, 48), 1e3))).all()
 
@@ -315,7 +311,7 @@ def test_conv_training_reduces_loss():
 
 
 def test_conv_reconstruction_term():
-    """"sum": the identity-variance Gaussian NLL (App. C.5); "mean": the 2019 code's per-pixel MSE."""
+    """ "sum": the identity-variance Gaussian NLL (App. C.5); "mean": the 2019 code's per-pixel MSE."""
     x = torch.rand(3, 3, 48, 48)
     mean = torch.rand(3, 3, 48, 48)
     sq = (x - mean).pow(2).flatten(1)
@@ -328,7 +324,7 @@ def test_conv_reconstruction_term():
 
 def moving_square_images(n: int, rng: np.random.Generator) -> np.ndarray:
     images = np.full((n, 48, 48, 3), 90, dtype=np.uint8)
-    for image, (r, c) in zip(images, rng.integers(0, 36, size=(n, 2))):
+    for image, (r, c) in zip(images, rng.integers(0, 36, size=(n, 2)), strict=False):
         image[r : r + 12, c : c + 12] = (230, 40, 40)
     return images
 
@@ -339,8 +335,10 @@ def test_default_conv_vae_uses_its_latents_where_table_3_beta_collapses():
     rng = np.random.default_rng(0)
     data = moving_square_images(256, rng)
     kls = {}
-    for name, model in {"default": ConvVAE(latent_dim=4),
-                        "2019": ConvVAE(latent_dim=4, beta=20.0, recon_reduction="mean")}.items():
+    for name, model in {
+        "default": ConvVAE(latent_dim=4),
+        "2019": ConvVAE(latent_dim=4, beta=20.0, recon_reduction="mean"),
+    }.items():
         torch.manual_seed(0)
         optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
         for _ in range(150):
@@ -367,8 +365,9 @@ def trained_with_optimizer(model, x, steps=3):
 @pytest.mark.parametrize("kind", ["mlp", "conv"])
 def test_save_load_round_trip(tmp_path, kind):
     if kind == "mlp":
-        model = MlpVAE(2, latent_dim=3, hidden_sizes=(16, 8), beta=0.5, decoder_std=0.2,
-                       input_low=[-10, -5], input_high=[10, 5])
+        model = MlpVAE(
+            2, latent_dim=3, hidden_sizes=(16, 8), beta=0.5, decoder_std=0.2, input_low=[-10, -5], input_high=[10, 5]
+        )
         x = torch.randn(32, 2)
     else:
         model = ConvVAE(latent_dim=4, beta=30.0)
@@ -382,8 +381,7 @@ def test_save_load_round_trip(tmp_path, kind):
     assert checkpoint["format"] == CHECKPOINT_FORMAT
     assert checkpoint["extra"] == {"vae_updates": 3, "losses": [1.0, 0.5]}
     eps = torch.randn(5, len(x), model.latent_dim)
-    assert torch.equal(loaded.log_prob(x, n_samples=5, eps=eps),
-                       model.log_prob(x, n_samples=5, eps=eps))
+    assert torch.equal(loaded.log_prob(x, n_samples=5, eps=eps), model.log_prob(x, n_samples=5, eps=eps))
     z = torch.randn(6, model.latent_dim)
     assert torch.equal(loaded.decode(z), model.decode(z))
 
@@ -399,14 +397,14 @@ def test_save_load_round_trip(tmp_path, kind):
     trained_with_optimizer(model, x, steps=1).step()
     torch.manual_seed(1)
     trained_with_optimizer(loaded, x, steps=1).step()
-    for p, q in zip(model.parameters(), loaded.parameters()):
+    for p, q in zip(model.parameters(), loaded.parameters(), strict=False):
         assert torch.equal(p, q)
 
 
 def test_save_without_optimizer_and_build_from_config(tmp_path):
     model = MlpVAE(4, latent_dim=2)
     save_vae(tmp_path / "vae.pt", model)
-    loaded, checkpoint = load_vae(str(tmp_path / "vae.pt"))
+    _loaded, checkpoint = load_vae(str(tmp_path / "vae.pt"))
     assert checkpoint["optimizer"] is None and checkpoint["extra"] is None
     rebuilt = build_vae("MlpVAE", model.config())
     assert rebuilt.config() == model.config()
@@ -418,13 +416,14 @@ def test_load_errors(tmp_path):
     save_vae(good, MlpVAE(2, latent_dim=2, hidden_sizes=(8,)))
     data = good.read_bytes()
 
-    with pytest.raises(FileNotFoundError, match="missing.pt does not exist"):
+    with pytest.raises(FileNotFoundError, match=r"missing.pt does not exist"):
         load_vae(tmp_path / "missing.pt")
 
     truncated = tmp_path / "truncated.pt"
     truncated.write_bytes(data[: len(data) // 2])
-    with pytest.raises(ValueError, match=r"truncated.pt is not a sb3_skewfit VAE checkpoint "
-                                         r"\(corrupt or truncated\)") as info:
+    with pytest.raises(
+        ValueError, match=r"truncated.pt is not a sb3_skewfit VAE checkpoint " r"\(corrupt or truncated\)"
+    ) as info:
         load_vae(truncated)
     assert "\n" not in str(info.value)
 
@@ -454,7 +453,7 @@ def test_load_errors(tmp_path):
 
     mismatched = tmp_path / "mismatched.pt"
     torch.save({**checkpoint, "config": {**checkpoint["config"], "latent_dim": 5}}, mismatched)
-    with pytest.raises(ValueError, match="mismatched.pt: cannot rebuild MlpVAE"):
+    with pytest.raises(ValueError, match=r"mismatched.pt: cannot rebuild MlpVAE"):
         load_vae(mismatched)
 
 
@@ -507,8 +506,7 @@ def test_mlp_bad_params(kwargs, name):
         MlpVAE(**kwargs)
 
 
-@pytest.mark.parametrize("kwargs, name", [({"latent_dim": 0}, "latent_dim"),
-                                          ({"beta": -20.0}, "beta")])
+@pytest.mark.parametrize("kwargs, name", [({"latent_dim": 0}, "latent_dim"), ({"beta": -20.0}, "beta")])
 def test_conv_bad_params(kwargs, name):
     with pytest.raises(ValueError, match=name):
         ConvVAE(**kwargs)
@@ -540,11 +538,13 @@ def test_as_tensor():
 def test_find_vae_checkpoint(tmp_path):
     """``<model>_vae.pt`` beside the model first, else the folder's ``vae.pt``; none: an error or None."""
     model = tmp_path / "rl_model_200_steps.zip"
-    with pytest.raises(FileNotFoundError, match="no VAE checkpoint .* beside .*rl_model_200_steps.zip"):
+    with pytest.raises(FileNotFoundError, match=r"no VAE checkpoint .* beside .*rl_model_200_steps.zip"):
         find_vae_checkpoint(str(model))
     assert find_vae_checkpoint(str(model), required=False) is None
     (tmp_path / "vae.pt").write_bytes(b"")
     assert find_vae_checkpoint(str(model)) == str(tmp_path / "vae.pt")
     (tmp_path / "rl_model_200_steps_vae.pt").write_bytes(b"")
     assert find_vae_checkpoint(str(model)) == str(tmp_path / "rl_model_200_steps_vae.pt")
-    assert find_vae_checkpoint(str(tmp_path / "rl_model_200_steps"), required=False) == str(tmp_path / "rl_model_200_steps_vae.pt")
+    assert find_vae_checkpoint(str(tmp_path / "rl_model_200_steps"), required=False) == str(
+        tmp_path / "rl_model_200_steps_vae.pt"
+    )

@@ -274,7 +274,9 @@ class CompactHerReplayBuffer(HerReplayBuffer):
         n_future = int(self.her_ratio * batch_size)
         return {"future": n_future, "rollout": batch_size - n_future}
 
-    def _relabel_goals(self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, counts: dict[str, int]) -> None:
+    def _relabel_goals(
+        self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, counts: dict[str, int]
+    ) -> None:
         """Write the relabelled desired goals of a batch in place.
 
         :param goals: the desired goals of the relabelled transitions, sources in ``counts`` order

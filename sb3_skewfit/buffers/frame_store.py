@@ -211,7 +211,7 @@ class FrameStore:
                 # The episode is longer than the ring and overwrites its own first slots.
                 self._episode_lost[env] = True
             own = [r * n_slots + pos * self.n_envs + env for r in range(len(self.ring_keys))]
-            for key, ref in zip(self.ring_keys, own):
+            for key, ref in zip(self.ring_keys, own, strict=False):
                 self.next_refs[key][pos, env] = ref
             prev_next: dict[str, int] = {}
             prev_obs: list[int] = []

@@ -425,7 +425,9 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         counts["rollout"] = batch_size - sum(counts.values())
         return counts
 
-    def _relabel_goals(self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, counts: dict[str, int]) -> None:
+    def _relabel_goals(
+        self, goals: np.ndarray, batch_indices: np.ndarray, env_indices: np.ndarray, counts: dict[str, int]
+    ) -> None:
         """Goals of the relabelled transitions: [future | skewed | prior]."""
         super()._relabel_goals(goals, batch_indices, env_indices, counts)
         n_fut, n_skw, n_pri = counts["future"], counts["skewed"], counts["prior"]

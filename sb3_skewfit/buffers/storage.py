@@ -235,7 +235,9 @@ class FrameStorage(ObservationStorage):
             growable=growable,
         )
 
-    def _add_frames(self, pos: int, obs: Mapping[str, np.ndarray], next_obs: Mapping[str, np.ndarray]) -> list[tuple[int, int]]:
+    def _add_frames(
+        self, pos: int, obs: Mapping[str, np.ndarray], next_obs: Mapping[str, np.ndarray]
+    ) -> list[tuple[int, int]]:
         assert self.frames is not None
         return self.frames.add(pos, obs, next_obs)
 

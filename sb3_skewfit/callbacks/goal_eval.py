@@ -35,6 +35,7 @@ from sb3_skewfit.vec_env import LatentGoalVecEnv
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:
     """Spearman rank correlation of two samples (average ranks for ties); 0 if one is constant."""
+
     def ranks(x: np.ndarray) -> np.ndarray:
         r = np.empty(len(x), dtype=np.float64)
         r[np.argsort(x, kind="stable")] = np.arange(len(x), dtype=np.float64)
@@ -135,7 +136,9 @@ class GoalEvalCallback(EvalCallback):
         terminal = info.get("terminal_observation")
         if self._latent_eval and isinstance(terminal, dict) and "achieved_goal" in terminal:
             # The latent distance the policy was rewarded on, to compare with the true metric.
-            gap = np.asarray(terminal["achieved_goal"], dtype=np.float64) - np.asarray(terminal["desired_goal"], dtype=np.float64)
+            gap = np.asarray(terminal["achieved_goal"], dtype=np.float64) - np.asarray(
+                terminal["desired_goal"], dtype=np.float64
+            )
             self._latent_distances.append(float(np.linalg.norm(gap)))
 
     def _log_latent_probe(self) -> None:

@@ -69,7 +69,8 @@ def resolve_schedule(schedule: str | list[dict[str, Any]]) -> list[dict[str, Any
         unknown = set(p) - {"until", "every", "batches", "skew", "uniform_fraction"}
         if unknown:
             raise ValueError(
-                f"VAE schedule phase {i} has unknown keys {sorted(unknown)} (allowed: until, every, batches, skew, uniform_fraction)"
+                f"VAE schedule phase {i} has unknown keys {sorted(unknown)} "
+                "(allowed: until, every, batches, skew, uniform_fraction)"
             )
         for key in ("every", "batches"):
             if not isinstance(p.get(key), int) or p[key] < 1:

@@ -189,9 +189,7 @@ class VAETrainingCallback(BaseCallback):
         if self.latent_env is not None:
             self._use_latent_env_vae(self.latent_env)
         elif isinstance(self.buffer, LatentSkewFitReplayBuffer):
-            raise TypeError(
-                "LatentSkewFitReplayBuffer needs the training env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv"
-            )
+            raise TypeError("LatentSkewFitReplayBuffer needs the training env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv")
         elif self.load_path is not None:
             self.load(self.load_path)
             self._check_loaded_vae_matches_config()
@@ -209,9 +207,13 @@ class VAETrainingCallback(BaseCallback):
         """A resumed VAE must be the one the config asks for (e.g. the same latent_dim)."""
         assert self.vae is not None
         config = self.vae.config()
-        differ = {k: (config[k], v) for k, v in self.vae_kwargs.items() if k in config and _as_plain(config[k]) != _as_plain(v)}
+        differ = {
+            k: (config[k], v) for k, v in self.vae_kwargs.items() if k in config and _as_plain(config[k]) != _as_plain(v)
+        }
         if differ:
-            listing = ", ".join(f"{k} {saved!r} in the checkpoint but {asked!r} in the config" for k, (saved, asked) in differ.items())
+            listing = ", ".join(
+                f"{k} {saved!r} in the checkpoint but {asked!r} in the config" for k, (saved, asked) in differ.items()
+            )
             raise ValueError(f"VAE checkpoint {self.load_path} does not match vae_kwargs: {listing}")
 
     def _check_schedule_position(self) -> None:
@@ -230,7 +232,8 @@ class VAETrainingCallback(BaseCallback):
         """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
         if not isinstance(self.buffer, LatentSkewFitReplayBuffer):
             raise TypeError(
-                "a LatentGoalVecEnv needs replay_buffer_class=LatentSkewFitReplayBuffer (the buffer must store its frames and latents)"
+                "a LatentGoalVecEnv needs replay_buffer_class=LatentSkewFitReplayBuffer "
+                "(the buffer must store its frames and latents)"
             )
         if self.model_class not in (None, "conv"):
             raise ValueError(f"model_class must be 'conv' (or unset) with a LatentGoalVecEnv, got {self.model_class!r}")
@@ -319,12 +322,14 @@ class VAETrainingCallback(BaseCallback):
             self.save(os.path.join(self.save_path, "vae.pt"))
 
     # ------------------------------------------------------------------ the work
-    def train_vae(self, n_batches: int, skewed: bool, uniform_fraction: float = SKEW_PHASE_UNIFORM_FRACTION) -> dict[str, float]:
+    def train_vae(
+        self, n_batches: int, skewed: bool, uniform_fraction: float = SKEW_PHASE_UNIFORM_FRACTION
+    ) -> dict[str, float]:
         """``n_batches`` Adam steps on buffer samples: uniform ones (MLE) unless ``skewed``; with
         ``skewed`` each batch holds ``round(uniform_fraction * batch_size)`` uniform samples and the
         rest from p_skewed by SIR (Alg. 2 l. 29-30; 0 for p_skewed alone)."""
         assert self.vae is not None and self.optimizer is not None
-        n_uniform = self.batch_size if not skewed else int(round(uniform_fraction * self.batch_size))
+        n_uniform = self.batch_size if not skewed else round(uniform_fraction * self.batch_size)
         n_skewed = self.batch_size - n_uniform
         self.vae.train()
         sums = {"loss": 0.0, "recon": 0.0, "kl": 0.0}
@@ -361,7 +366,9 @@ class VAETrainingCallback(BaseCallback):
         self.n_trainings += 1
 
         record = {f"vae/{k}": v for k, v in losses.items()}
-        record.update({"vae/train_time_s": train_time, "vae/refresh_time_s": refresh_time, "vae/n_trainings": self.n_trainings})
+        record.update(
+            {"vae/train_time_s": train_time, "vae/refresh_time_s": refresh_time, "vae/n_trainings": self.n_trainings}
+        )
         record["vae/skewed_training"] = float(skewed)
         record.update({f"skew/{k}": v for k, v in stats.items()})
         if isinstance(self.buffer, LatentSkewFitReplayBuffer):

@@ -14,11 +14,11 @@ from typing import Any, Protocol, cast
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import gymnasium as gym
+import mujoco
+import numpy as np
 
-from sb3_skewfit.rendering import CameraSpec  # noqa: E402
+from sb3_skewfit.rendering import CameraSpec
 
 
 class _FetchEnv(Protocol):
@@ -113,7 +113,11 @@ class FetchReachGoalAdapter(FetchGoalAdapter):
     distance_metric = "hand_distance"
 
     def __init__(
-        self, mocap_body: str = "robot0:mocap", grip_site: str = "robot0:grip", settle_steps: int = 200, camera: CameraSpec = None
+        self,
+        mocap_body: str = "robot0:mocap",
+        grip_site: str = "robot0:grip",
+        settle_steps: int = 200,
+        camera: CameraSpec = None,
     ) -> None:
         super().__init__(camera=camera or {"lookat": (1.3, 0.75, 0.5), "distance": 1.2, "azimuth": 150.0, "elevation": -30.0})
         self.mocap_body = mocap_body

@@ -37,8 +37,8 @@ __all__ = [
     "ACTION_SCALE",
     "DEFAULT_NOISE_STD",
     "REWARD_TYPES",
-    "step_dynamics",
     "FourRoomsEnv",
+    "step_dynamics",
 ]
 
 # Actions in [-1, 1] are target positions divided by this, so SB3's action scaling stays standard.
@@ -150,13 +150,9 @@ class FourRoomsEnv(gym.Env):
         if center.shape != (2,) or not np.all(np.isfinite(center)):
             raise ValueError(f"start_center must be a finite point (x, y), got {start_center!r}")
         if np.any(center < self.low) or np.any(center > self.high) or in_wall(center, self.walls):
-            raise ValueError(
-                f"start_center must be a free point in [-10, 10]^2 (not inside a wall), got {start_center!r}"
-            )
+            raise ValueError(f"start_center must be a free point in [-10, 10]^2 (not inside a wall), got {start_center!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}"
-            )
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         if isinstance(render_size, bool) or not isinstance(render_size, (int, np.integer)) or render_size < 8:
             raise ValueError(f"render_size must be an integer >= 8, got {render_size!r}")
         self.start_center = center
@@ -168,10 +164,7 @@ class FourRoomsEnv(gym.Env):
 
         low32, high32 = self.low.astype(np.float32), self.high.astype(np.float32)
         self.observation_space = spaces.Dict(
-            {
-                key: spaces.Box(low32, high32, dtype=np.float32)
-                for key in ("observation", "achieved_goal", "desired_goal")
-            }
+            {key: spaces.Box(low32, high32, dtype=np.float32) for key in ("observation", "achieved_goal", "desired_goal")}
         )
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
@@ -297,7 +290,7 @@ class FourRoomsEnv(gym.Env):
         if self._background is None:
             self._background = self._render_background()
         img = self._background.copy()
-        radius = max(1, int(round(self.render_size / 40)))
+        radius = max(1, round(self.render_size / 40))
         for point, colour in ((self._goal, (30, 170, 60)), (self._position, (40, 80, 220))):
             col, row = self._to_pixels(point)
             centre = (int(np.clip(col, 0, self.render_size - 1)), int(np.clip(row, 0, self.render_size - 1)))

@@ -17,15 +17,15 @@ from typing import Any, Protocol, cast, runtime_checkable
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from gymnasium import spaces  # noqa: E402
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
 
-from sb3_skewfit.envs.fetch import FETCH_CAMERAS, FetchGoalAdapter, FetchReachGoalAdapter  # noqa: E402
-from sb3_skewfit.envs.goal_sets import GoalSet, goal_set_for  # noqa: E402
-from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state  # noqa: E402
-from sb3_skewfit.rendering import CameraSpec, OffscreenRenderer, make_camera  # noqa: E402
+from sb3_skewfit.envs.fetch import FETCH_CAMERAS, FetchGoalAdapter, FetchReachGoalAdapter
+from sb3_skewfit.envs.goal_sets import GoalSet, goal_set_for
+from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
+from sb3_skewfit.rendering import CameraSpec, OffscreenRenderer, make_camera
 
 
 # ---------------------------------------------------------------------------------------------

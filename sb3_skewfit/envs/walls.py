@@ -17,20 +17,20 @@ from typing import cast
 import numpy as np
 
 __all__ = [
-    "ARENA_LOW",
     "ARENA_HIGH",
-    "WALL_EPS",
+    "ARENA_LOW",
     "DEFAULT_DOOR_CENTERS",
-    "four_rooms_walls",
-    "u_shape_walls",
-    "serpentine_walls",
+    "WALL_EPS",
     "WALL_MAPS",
-    "named_walls",
+    "four_rooms_walls",
+    "free_cell_mask",
     "in_wall",
     "move_with_walls",
+    "named_walls",
     "project_to_free",
     "sample_free",
-    "free_cell_mask",
+    "serpentine_walls",
+    "u_shape_walls",
 ]
 
 # App. D: a 20 x 20 environment.
@@ -55,17 +55,14 @@ def _as_walls(walls) -> np.ndarray:
         return np.zeros((0, 4), dtype=np.float64)
     if arr.ndim != 2 or arr.shape[1] != 4:
         raise ValueError(
-            f"walls must be an array of shape (W, 4) of boxes [x_min, y_min, x_max, y_max], "
-            f"got shape {arr.shape}"
+            f"walls must be an array of shape (W, 4) of boxes [x_min, y_min, x_max, y_max], " f"got shape {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
         raise ValueError("walls must contain only finite coordinates (found NaN or inf)")
     bad = (arr[:, 0] >= arr[:, 2]) | (arr[:, 1] >= arr[:, 3])
     if np.any(bad):
         i = int(np.flatnonzero(bad)[0])
-        raise ValueError(
-            f"walls[{i}] = {arr[i].tolist()} is not a box: need x_min < x_max and y_min < y_max"
-        )
+        raise ValueError(f"walls[{i}] = {arr[i].tolist()} is not a box: need x_min < x_max and y_min < y_max")
     return arr
 
 

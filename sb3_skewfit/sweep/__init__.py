@@ -38,7 +38,6 @@ The sweep file (YAML; each key can also be given as a flag)::
     gpus_per_run: 0                  # Ray only
 """
 
-
 from __future__ import annotations
 
 import argparse
@@ -76,7 +75,8 @@ __all__ = [
 # --------------------------------------------------------------------------------------- CLI
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
-        prog="sb3_skewfit sweep", description=(__doc__ or "").split("\n\n")[0],
+        prog="sb3_skewfit sweep",
+        description=(__doc__ or "").split("\n\n")[0],
         epilog="Re-running the same command finishes an interrupted sweep; --report aggregates it.",
     )
     parser.add_argument("sweep_file", nargs="?", help="a sweep YAML (keys as in the flags below)")
@@ -92,10 +92,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--report", action="store_true", help="aggregate the runs (finished and partial) and run nothing")
     parser.add_argument("--dry-run", action="store_true", help="list the runs and their state, run nothing")
     args = parser.parse_args(argv)
-    flags = {"out": args.out, "algos": args.algos, "envs": args.envs, "seeds": args.seeds,
-             "n_timesteps": args.n_timesteps, "save_freq": args.save_freq,
-             "variants": None if args.variants is None else [None if v in ("default", "none", "null") else v
-                                                              for v in args.variants]}
+    flags = {
+        "out": args.out,
+        "algos": args.algos,
+        "envs": args.envs,
+        "seeds": args.seeds,
+        "n_timesteps": args.n_timesteps,
+        "save_freq": args.save_freq,
+        "variants": (
+            None if args.variants is None else [None if v in ("default", "none", "null") else v for v in args.variants]
+        ),
+    }
     if args.sweep_file:
         sweep = Sweep.from_file(args.sweep_file, **flags)
     else:
@@ -108,7 +115,7 @@ def main(argv: list[str] | None = None) -> None:
         paths = report(sweep)
         with open(paths["table"]) as f:
             print(f.read())
-        for key, path in paths.items():
+        for path in paths.values():
             print(f"wrote {path}")
         return
     if args.dry_run:

@@ -19,7 +19,8 @@ Ray is imported only here, so the package imports and runs local sweeps without 
 from __future__ import annotations
 
 import os
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 from sb3_skewfit.sweep.runs import RESULT_NAME, _describe, _summary, _write_json_atomic, execute_run
 from sb3_skewfit.sweep.spec import Sweep, SweepError

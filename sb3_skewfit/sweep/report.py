@@ -8,9 +8,9 @@ import os
 from collections.abc import Iterator
 from typing import Any
 
-
 from sb3_skewfit.sweep.runs import config_alpha, experiment_folders, read_result, run_evaluations
 from sb3_skewfit.sweep.spec import Sweep
+
 
 # ------------------------------------------------------------------------------------ report
 def iter_evaluation_rows(sweep: Sweep) -> Iterator[dict[str, Any]]:
@@ -26,9 +26,19 @@ def iter_evaluation_rows(sweep: Sweep) -> Iterator[dict[str, Any]]:
             for metric, value in row.items():
                 if metric == "step":
                     continue
-                yield {"run_id": spec.run_id, "algo": spec.algo, "env": spec.env, "variant": spec.variant or "default",
-                       "override": spec.override, "alpha": alpha, "seed": spec.seed, "step": row["step"],
-                       "metric": metric, "value": value, "finished": result is not None}
+                yield {
+                    "run_id": spec.run_id,
+                    "algo": spec.algo,
+                    "env": spec.env,
+                    "variant": spec.variant or "default",
+                    "override": spec.override,
+                    "alpha": alpha,
+                    "seed": spec.seed,
+                    "step": row["step"],
+                    "metric": metric,
+                    "value": value,
+                    "finished": result is not None,
+                }
 
 
 def method_label(row: dict[str, Any]) -> str:
@@ -45,8 +55,11 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     folder = os.path.join(sweep.out, "report")
     os.makedirs(folder, exist_ok=True)
     rows = list(iter_evaluation_rows(sweep))
-    paths = {"csv": os.path.join(folder, "evaluations.csv"), "json": os.path.join(folder, "evaluations.json"),
-             "table": os.path.join(folder, "results.md")}
+    paths = {
+        "csv": os.path.join(folder, "evaluations.csv"),
+        "json": os.path.join(folder, "evaluations.json"),
+        "table": os.path.join(folder, "results.md"),
+    }
     columns = ["run_id", "algo", "env", "variant", "override", "alpha", "seed", "step", "metric", "value", "finished"]
     with open(paths["csv"], "w", newline="") as f:
         writer = csv.DictWriter(f, columns)
@@ -57,10 +70,14 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     for metric in sorted({r["metric"] for r in rows} - {"reward"}):
         paths[f"curves_{metric}"] = _plot_curves(rows, metric, os.path.join(folder, f"curves_{metric}.png"))
 
-    lines = [f"# Sweep {sweep.name or os.path.basename(os.path.normpath(sweep.out))}", "",
-             f"{sweep.n_timesteps} env steps per run; mean +- std over seeds. 'final' is the CLI's final evaluation "
-             f"(deterministic policy on the env's own goals); 'last {last_n}' averages the last {last_n} evaluations "
-             "of the learning curve. Partial runs are counted in 'last' only, and marked.", ""]
+    lines = [
+        f"# Sweep {sweep.name or os.path.basename(os.path.normpath(sweep.out))}",
+        "",
+        f"{sweep.n_timesteps} env steps per run; mean +- std over seeds. 'final' is the CLI's final evaluation "
+        f"(deterministic policy on the env's own goals); 'last {last_n}' averages the last {last_n} evaluations "
+        "of the learning curve. Partial runs are counted in 'last' only, and marked.",
+        "",
+    ]
     finals: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for spec in sweep.runs():
         result = read_result(os.path.join(sweep.out, "runs", spec.run_id))
@@ -68,10 +85,20 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
         finals.setdefault(key, [])
         if result is not None:
             finals[key].append(result)
-    metrics = sorted({m for results in finals.values() for r in results for m in r["final"]
-                      if m.startswith(("success", "final_")) and isinstance(r["final"][m], (int, float))})
-    lines.append("| env | method | alpha | runs done | " + " | ".join(f"final {m}" for m in metrics)
-                 + f" | success, last {last_n} | per seed (final success) |")
+    metrics = sorted(
+        {
+            m
+            for results in finals.values()
+            for r in results
+            for m in r["final"]
+            if m.startswith(("success", "final_")) and isinstance(r["final"][m], (int, float))
+        }
+    )
+    lines.append(
+        "| env | method | alpha | runs done | "
+        + " | ".join(f"final {m}" for m in metrics)
+        + f" | success, last {last_n} | per seed (final success) |"
+    )
     lines.append("|---|---|---|---|" + "---|" * len(metrics) + "---|---|")
     curves = _curves(rows, "success_rate")
     for (env, label), results in finals.items():
@@ -85,10 +112,13 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
         if partial > 0:
             last_cell += f" ({partial} partial)"
         alphas = sorted({r["alpha"] for r in results if r["alpha"] is not None})
-        per_seed = ", ".join(f"{r['spec']['seed']}: {r['final']['success_rate']:.2f}" for r in results
-                             if "success_rate" in r["final"])
-        lines.append(f"| {env} | {label} | {', '.join(f'{a:g}' for a in alphas) or '-'} | {len(results)} of "
-                     f"{len(sweep.seeds)} | " + " | ".join(cells) + f" | {last_cell} | {per_seed} |")
+        per_seed = ", ".join(
+            f"{r['spec']['seed']}: {r['final']['success_rate']:.2f}" for r in results if "success_rate" in r["final"]
+        )
+        lines.append(
+            f"| {env} | {label} | {', '.join(f'{a:g}' for a in alphas) or '-'} | {len(results)} of "
+            f"{len(sweep.seeds)} | " + " | ".join(cells) + f" | {last_cell} | {per_seed} |"
+        )
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
     return paths
@@ -114,7 +144,7 @@ def _plot_curves(rows: list[dict[str, Any]], metric: str, path: str) -> str:
     curves = _curves(rows, metric)
     envs = sorted({env for env, _, _ in curves})
     fig, axes = plt.subplots(1, len(envs), figsize=(5 * len(envs), 3.8), squeeze=False)
-    for ax, env in zip(axes[0], envs):
+    for ax, env in zip(axes[0], envs, strict=False):
         for label in sorted({lab for e, lab, _ in curves if e == env}):
             runs = [curves[k] for k in curves if k[0] == env and k[1] == label]
             n = min(len(s) for s, _ in runs)  # the steps every seed has reached

@@ -17,7 +17,6 @@ from dataclasses import asdict
 from typing import Any
 
 from sb3_skewfit.checkpoints import atomic_write, resolve_resume
-
 from sb3_skewfit.sweep.spec import RunSpec, Sweep
 
 LOCK_NAME = ".lock"
@@ -26,6 +25,7 @@ ATTEMPTS_NAME = "attempts.jsonl"
 LOCK_REFRESH_S = 10.0
 #: A lock written on another host and not refreshed for this long belongs to a dead holder.
 LOCK_STALE_S = 120.0
+
 
 # ---------------------------------------------------------------------------------------- locks
 def _process_alive(pid: int) -> bool:
@@ -187,9 +187,13 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
             # A set at the last step (interrupted in the final save or evaluation): one step more
             # runs the final evaluation, which is what is missing.
             steps = max(spec.n_timesteps - start_step, 1)
-        attempt = {"time": time.time(), "host": socket.gethostname(),
-                   "start": "fresh" if resume_from is None else f"resumed at {start_step} steps",
-                   "resume_from": resume_from, "steps": steps}
+        attempt = {
+            "time": time.time(),
+            "host": socket.gethostname(),
+            "start": "fresh" if resume_from is None else f"resumed at {start_step} steps",
+            "resume_from": resume_from,
+            "steps": steps,
+        }
         _append_json_line(os.path.join(run_dir, ATTEMPTS_NAME), attempt)
         cmd = spec.train_command(os.path.join(run_dir, "logs"), resume_from, steps)
         with open(os.path.join(run_dir, "train.log"), "a") as log:
@@ -215,8 +219,9 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
         reached = trained_steps(run_dir, spec.algo)
         if reached < spec.n_timesteps:
             # Stopped early (SIGTERM from outside: the CLI saves and exits cleanly): not done.
-            raise RuntimeError(f"run {spec.run_id} stopped at {reached} of {spec.n_timesteps} steps: "
-                               "the same command resumes it")
+            raise RuntimeError(
+                f"run {spec.run_id} stopped at {reached} of {spec.n_timesteps} steps: " "the same command resumes it"
+            )
         _write_json_atomic(os.path.join(run_dir, RESULT_NAME), result)
         return {"status": "done", "run_id": spec.run_id, "result": result}
     finally:
@@ -230,8 +235,11 @@ def trained_steps(run_dir: str, algo: str) -> int:
     folders = experiment_folders(run_dir, algo)
     if not folders:
         return -1
-    models = [p for p in glob.glob(os.path.join(folders[-1], "**", "*.zip"), recursive=True)
-              if not re.search(r"_\d+_steps\.zip$", p) and "best_model" not in p]
+    models = [
+        p
+        for p in glob.glob(os.path.join(folders[-1], "**", "*.zip"), recursive=True)
+        if not re.search(r"_\d+_steps\.zip$", p) and "best_model" not in p
+    ]
     for path in models:
         try:
             with zipfile.ZipFile(path) as z:

@@ -8,10 +8,22 @@ import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-
 #: Flags a sweep sets itself: a sweep file that passes them in ``train_args`` is refused.
-OWN_FLAGS = ("-f", "--log-folder", "-n", "--n-timesteps", "--seed", "-i", "--trained-agent", "--algo", "--env",
-             "--variant", "--save-freq", "-params", "--hyperparams")
+OWN_FLAGS = (
+    "-f",
+    "--log-folder",
+    "-n",
+    "--n-timesteps",
+    "--seed",
+    "-i",
+    "--trained-agent",
+    "--algo",
+    "--env",
+    "--variant",
+    "--save-freq",
+    "-params",
+    "--hyperparams",
+)
 
 
 class SweepError(ValueError):
@@ -40,10 +52,30 @@ class RunSpec:
 
     def train_command(self, log_folder: str, resume_from: str | None = None, steps: int | None = None) -> list[str]:
         """The ``sb3_skewfit train`` command line of this run (``steps`` more env steps, resumed from a model)."""
-        cmd = [sys.executable, "-m", "sb3_skewfit.cli", "train", "--algo", self.algo, "--env", self.env,
-               "-n", str(self.n_timesteps if steps is None else steps), "--seed", str(self.seed), "-f", log_folder,
-               "--save-freq", str(self.save_freq), "--save-replay-buffer", "--keep-checkpoints", "2",
-               "--num-threads", "1", "--no-progress"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "sb3_skewfit.cli",
+            "train",
+            "--algo",
+            self.algo,
+            "--env",
+            self.env,
+            "-n",
+            str(self.n_timesteps if steps is None else steps),
+            "--seed",
+            str(self.seed),
+            "-f",
+            log_folder,
+            "--save-freq",
+            str(self.save_freq),
+            "--save-replay-buffer",
+            "--keep-checkpoints",
+            "2",
+            "--num-threads",
+            "1",
+            "--no-progress",
+        ]
         if self.variant:
             cmd += ["--variant", self.variant]
         if resume_from:
@@ -121,8 +153,18 @@ class Sweep:
     def runs(self) -> list[RunSpec]:
         """Every run, seed-major: a sweep stopped half-way has comparable seeds of every method."""
         return [
-            RunSpec(algo, env, variant, name, seed, self.n_timesteps, tuple(params), tuple(self.train_args),
-                    self.save_freq, float(self.gpus_per_run))
+            RunSpec(
+                algo,
+                env,
+                variant,
+                name,
+                seed,
+                self.n_timesteps,
+                tuple(params),
+                tuple(self.train_args),
+                self.save_freq,
+                float(self.gpus_per_run),
+            )
             for seed in self.seeds
             for algo in self.algos
             for env in self.envs

@@ -13,7 +13,7 @@ import abc
 import copy
 import math
 from collections.abc import Sequence
-from typing import Any, Union
+from typing import Any
 
 import numpy as np
 import torch
@@ -21,7 +21,7 @@ from torch import nn
 
 from sb3_skewfit.vae.precision import resolve_precision
 
-ArrayLike = Union[np.ndarray, torch.Tensor]
+ArrayLike = np.ndarray | torch.Tensor
 
 #: Estimators accepted by :meth:`VAE.log_prob`.
 LOG_PROB_ESTIMATORS = ("iwae", "elbo")
@@ -31,8 +31,9 @@ _LOG_2PI = math.log(2.0 * math.pi)
 _VAE_CLASSES: dict[str, type[VAE]] = {}
 
 
-def as_tensor(x: ArrayLike, device: torch.device | str | None = None,
-              dtype: torch.dtype | None = torch.float32) -> torch.Tensor:
+def as_tensor(
+    x: ArrayLike, device: torch.device | str | None = None, dtype: torch.dtype | None = torch.float32
+) -> torch.Tensor:
     """
     Convert a numpy array (or anything ``np.asarray`` accepts) or a tensor to a tensor.
 
@@ -52,8 +53,7 @@ def _check_int(name: str, value: Any, minimum: int) -> int:
     return int(value)
 
 
-def _check_float(name: str, value: Any, *, positive: bool = False,
-                 non_negative: bool = False) -> float:
+def _check_float(name: str, value: Any, *, positive: bool = False, non_negative: bool = False) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -109,9 +109,7 @@ class VAE(nn.Module, abc.ABC):
         self.min_logvar = _check_float("min_logvar", min_logvar)
         self.max_logvar = _check_float("max_logvar", max_logvar)
         if self.min_logvar >= self.max_logvar:
-            raise ValueError(
-                f"min_logvar must be < max_logvar, got {self.min_logvar} >= {self.max_logvar}"
-            )
+            raise ValueError(f"min_logvar must be < max_logvar, got {self.min_logvar} >= {self.max_logvar}")
 
     # ----------------------------------------------------------------- subclass hooks
     @abc.abstractmethod
@@ -260,8 +258,7 @@ class VAE(nn.Module, abc.ABC):
         return torch.randn(n, self.latent_dim, device=self.device, generator=generator)
 
     @torch.no_grad()
-    def sample(self, n: int, noise: bool = True,
-               generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(self, n: int, noise: bool = True, generator: torch.Generator | None = None) -> torch.Tensor:
         """
         Samples of the generative model q_phi^G: z ~ N(0, I), then x ~ p(x|z).
 
@@ -278,9 +275,17 @@ class VAE(nn.Module, abc.ABC):
             x_norm = x_norm + math.exp(self.decoder_log_std) * eps
         return self.denormalize(x_norm)
 
-    def log_prob(self, x: ArrayLike, n_samples: int = 10, estimator: str = "iwae",
-                 chunk_size: int | None = None, *, eps: torch.Tensor | None = None,
-                 generator: torch.Generator | None = None, precision: str = "float32") -> torch.Tensor:
+    def log_prob(
+        self,
+        x: ArrayLike,
+        n_samples: int = 10,
+        estimator: str = "iwae",
+        chunk_size: int | None = None,
+        *,
+        eps: torch.Tensor | None = None,
+        generator: torch.Generator | None = None,
+        precision: str = "float32",
+    ) -> torch.Tensor:
         """
         Estimated log density log q_phi^G(x) (App. C.1).
 
@@ -334,8 +339,7 @@ class VAE(nn.Module, abc.ABC):
                 stop = min(start + chunk_size, n_total)
                 x_norm = self.normalize(x[start:stop])
                 if eps is None:
-                    chunk_eps = torch.randn(n_samples, stop - start, self.latent_dim,
-                                            device=self.device, generator=generator)
+                    chunk_eps = torch.randn(n_samples, stop - start, self.latent_dim, device=self.device, generator=generator)
                 else:
                     chunk_eps = as_tensor(eps[:, start:stop], device=self.device)
                 log_w = self._log_weights(x_norm, chunk_eps, squared_error)
@@ -395,9 +399,7 @@ def build_vae(class_name: str, config: dict[str, Any]) -> VAE:
     :param config: constructor keyword arguments
     """
     if class_name not in _VAE_CLASSES:
-        raise ValueError(
-            f"unknown VAE class {class_name!r}, known: {', '.join(sorted(_VAE_CLASSES))}"
-        )
+        raise ValueError(f"unknown VAE class {class_name!r}, known: {', '.join(sorted(_VAE_CLASSES))}")
     return _VAE_CLASSES[class_name].from_config(config)
 
 

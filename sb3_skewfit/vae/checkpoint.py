@@ -44,8 +44,9 @@ def _check_plain(obj: Any, where: str) -> None:
     )
 
 
-def save_vae(path: str | os.PathLike, model: VAE, optimizer: torch.optim.Optimizer | None = None,
-             extra: dict[str, Any] | None = None) -> None:
+def save_vae(
+    path: str | os.PathLike, model: VAE, optimizer: torch.optim.Optimizer | None = None, extra: dict[str, Any] | None = None
+) -> None:
     """
     Save a VAE, its optimizer state and extra plain data to one file.
 
@@ -93,8 +94,7 @@ def _one_line(error: BaseException) -> str:
     return f"{type(error).__name__}: {lines[0] if lines else ''}".rstrip(": ")
 
 
-def load_vae(path: str | os.PathLike,
-             device: torch.device | str = "cpu") -> tuple[VAE, dict[str, Any]]:
+def load_vae(path: str | os.PathLike, device: torch.device | str = "cpu") -> tuple[VAE, dict[str, Any]]:
     """
     Load a file written by :func:`save_vae` (with ``torch.load(weights_only=True)``).
 
@@ -109,24 +109,16 @@ def load_vae(path: str | os.PathLike,
     try:
         checkpoint = torch.load(path, map_location=device, weights_only=True)
     except Exception as e:
-        raise ValueError(
-            f"{path} is not a sb3_skewfit VAE checkpoint (corrupt or truncated): {_one_line(e)}"
-        ) from e
+        raise ValueError(f"{path} is not a sb3_skewfit VAE checkpoint (corrupt or truncated): {_one_line(e)}") from e
     found = checkpoint.get("format") if isinstance(checkpoint, dict) else type(checkpoint).__name__
     if found != CHECKPOINT_FORMAT:
-        raise ValueError(
-            f"{path} is not a sb3_skewfit VAE checkpoint: format {found!r}, expected "
-            f"{CHECKPOINT_FORMAT!r}"
-        )
+        raise ValueError(f"{path} is not a sb3_skewfit VAE checkpoint: format {found!r}, expected " f"{CHECKPOINT_FORMAT!r}")
     missing = [k for k in ("class", "config", "state_dict") if k not in checkpoint]
     if missing:
         raise ValueError(f"{path} is an incomplete sb3_skewfit VAE checkpoint: no {missing}")
     class_name = checkpoint["class"]
     if class_name not in _VAE_CLASSES:
-        raise ValueError(
-            f"{path} holds an unknown VAE class {class_name!r}, known: "
-            f"{', '.join(sorted(_VAE_CLASSES))}"
-        )
+        raise ValueError(f"{path} holds an unknown VAE class {class_name!r}, known: " f"{', '.join(sorted(_VAE_CLASSES))}")
     try:
         model = build_vae(class_name, checkpoint["config"])
         model.load_state_dict(checkpoint["state_dict"])

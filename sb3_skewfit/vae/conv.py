@@ -72,25 +72,30 @@ class ConvVAE(VAE):
         shape = tuple(int(s) for s in image_shape)
         if shape != (48, 48, 3):
             raise ValueError(
-                f"image_shape must be (48, 48, 3): the App. C.5 architecture supports 48x48x3 "
-                f"images only, got {shape}"
+                f"image_shape must be (48, 48, 3): the App. C.5 architecture supports 48x48x3 " f"images only, got {shape}"
             )
         self.image_shape = shape
         self.input_shape = shape
         channels = shape[2]
         self.encoder = nn.Sequential(
-            nn.Conv2d(channels, 16, kernel_size=5, stride=3), nn.ReLU(),  # 48 -> 15
-            nn.Conv2d(16, 32, kernel_size=3, stride=2), nn.ReLU(),  # 15 -> 7
-            nn.Conv2d(32, 64, kernel_size=3, stride=2), nn.ReLU(),  # 7 -> 3
+            nn.Conv2d(channels, 16, kernel_size=5, stride=3),
+            nn.ReLU(),  # 48 -> 15
+            nn.Conv2d(16, 32, kernel_size=3, stride=2),
+            nn.ReLU(),  # 15 -> 7
+            nn.Conv2d(32, 64, kernel_size=3, stride=2),
+            nn.ReLU(),  # 7 -> 3
             nn.Flatten(),
         )
         self.mu_head = nn.Linear(576, self.latent_dim)
         self.logvar_head = nn.Linear(576, self.latent_dim)
         self.decoder = nn.Sequential(
-            nn.Linear(self.latent_dim, 576), nn.ReLU(),
+            nn.Linear(self.latent_dim, 576),
+            nn.ReLU(),
             nn.Unflatten(1, (64, 3, 3)),
-            nn.ConvTranspose2d(64, 32, kernel_size=3, stride=2), nn.ReLU(),  # 3 -> 7
-            nn.ConvTranspose2d(32, 16, kernel_size=3, stride=2), nn.ReLU(),  # 7 -> 15
+            nn.ConvTranspose2d(64, 32, kernel_size=3, stride=2),
+            nn.ReLU(),  # 3 -> 7
+            nn.ConvTranspose2d(32, 16, kernel_size=3, stride=2),
+            nn.ReLU(),  # 7 -> 15
             nn.ConvTranspose2d(16, channels, kernel_size=6, stride=3),  # 15 -> 48
         )
 
@@ -175,8 +180,7 @@ class ConvVAE(VAE):
         return 0.5 * sq.sum(dim=1) if self.recon_reduction == "sum" else sq.mean(dim=1)
 
     @torch.no_grad()
-    def sample(self, n: int, noise: bool = False,
-               generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(self, n: int, noise: bool = False, generator: torch.Generator | None = None) -> torch.Tensor:
         """
         Images from the generative model: decoder means of z ~ N(0, I).
 
@@ -218,8 +222,12 @@ class _SubPixelDecoder(nn.Module):
         k, s = last.kernel_size[0], last.stride[0]
         height = vae.image_shape[0]
         taps = -(-k // s)
-        if not isinstance(last, nn.ConvTranspose2d) or last.padding != (0, 0) or height % s or height != s * (
-                (height - k) // s + taps):
+        if (
+            not isinstance(last, nn.ConvTranspose2d)
+            or last.padding != (0, 0)
+            or height % s
+            or height != s * ((height - k) // s + taps)
+        ):
             raise ValueError("_SubPixelDecoder needs a last ConvTranspose2d without padding whose output fills s x s blocks")
         # Module.to takes memory_format at runtime; torch's overloads of it leave it out.
         self.body = copy.deepcopy(nn.Sequential(*body)).to(dtype).to(memory_format=torch.channels_last)  # type: ignore[call-overload]

@@ -11,12 +11,13 @@ import torch
 from torch import nn
 
 from sb3_skewfit.vae.base import VAE, ArrayLike, _check_float, _check_int, as_tensor
+import itertools
 
 
 def _mlp(sizes: Sequence[int]) -> nn.Sequential:
     """Linear layers with ReLU after each; an empty ``nn.Sequential`` for a single size."""
     layers: list[nn.Module] = []
-    for n_in, n_out in zip(sizes[:-1], sizes[1:]):
+    for n_in, n_out in itertools.pairwise(sizes):
         layers += [nn.Linear(n_in, n_out), nn.ReLU()]
     return nn.Sequential(*layers)
 
@@ -83,16 +84,13 @@ class MlpVAE(VAE):
             high = self._bound_array("input_high", input_high)
             if not np.all(high > low):
                 raise ValueError(
-                    f"input_high must be > input_low in every dimension, got input_low={low}, "
-                    f"input_high={high}"
+                    f"input_high must be > input_low in every dimension, got input_low={low}, " f"input_high={high}"
                 )
             self.input_low, self.input_high = low.tolist(), high.tolist()
             center, half_range = (high + low) / 2.0, (high - low) / 2.0
         # Not in the state dict: config() rebuilds them.
-        self.register_buffer("_center", torch.as_tensor(center, dtype=torch.float32),
-                             persistent=False)
-        self.register_buffer("_half_range", torch.as_tensor(half_range, dtype=torch.float32),
-                             persistent=False)
+        self.register_buffer("_center", torch.as_tensor(center, dtype=torch.float32), persistent=False)
+        self.register_buffer("_half_range", torch.as_tensor(half_range, dtype=torch.float32), persistent=False)
         # The density of x is the density of x_norm = (x - center) / half_range times
         # |det d x_norm / dx| = prod_d 1 / half_range_d.
         self._log_det_jacobian = -float(np.log(half_range).sum())
@@ -109,9 +107,7 @@ class MlpVAE(VAE):
         if arr.ndim == 0:
             arr = np.full(self.input_dim, float(arr))
         if arr.shape != (self.input_dim,):
-            raise ValueError(
-                f"{name} must be a scalar or have shape ({self.input_dim},), got shape {arr.shape}"
-            )
+            raise ValueError(f"{name} must be a scalar or have shape ({self.input_dim},), got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{name} must be finite, got {arr}")
         return arr
@@ -146,9 +142,7 @@ class MlpVAE(VAE):
         """
         x = as_tensor(x, device=self._center.device)
         if x.ndim != 2 or x.shape[1] != self.input_dim:
-            raise ValueError(
-                f"MlpVAE expects inputs of shape (B, {self.input_dim}), got {tuple(x.shape)}"
-            )
+            raise ValueError(f"MlpVAE expects inputs of shape (B, {self.input_dim}), got {tuple(x.shape)}")
         return (x - self._center) / self._half_range
 
     def denormalize(self, x_norm: torch.Tensor) -> torch.Tensor:

@@ -15,14 +15,14 @@ from typing import Any, ClassVar, cast
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import gymnasium as gym  # noqa: E402
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
-from gymnasium import spaces  # noqa: E402
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
 
-from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state  # noqa: E402
-from sb3_skewfit.envs.tabletop.model_builder import SceneSpec, arm_elbow, load_scene_model, segment_pose  # noqa: E402
-from sb3_skewfit.rendering import CameraSpec, OffscreenRenderer  # noqa: E402
+from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
+from sb3_skewfit.envs.tabletop.model_builder import SceneSpec, arm_elbow, load_scene_model, segment_pose
+from sb3_skewfit.rendering import CameraSpec, OffscreenRenderer
 
 
 class TabletopGoalEnv(gym.Env):
@@ -94,9 +94,7 @@ class TabletopGoalEnv(gym.Env):
         self.frame_skip = int(frame_skip)
         self.action_scale = float(self.default_action_scale if action_scale is None else action_scale)
         self.reward_type = reward_type
-        self.success_threshold = float(
-            self.default_success_threshold if success_threshold is None else success_threshold
-        )
+        self.success_threshold = float(self.default_success_threshold if success_threshold is None else success_threshold)
         self.render_mode = render_mode
         self.render_size = cast("tuple[int, int]", tuple(render_size))
         self.settle_goals = bool(settle_goals)
@@ -213,7 +211,7 @@ class TabletopGoalEnv(gym.Env):
         spec = self.scene
         wrist = (float(hand[0]), float(hand[1]), float(hand[2]) + spec.wrist_length)
         elbow = arm_elbow(spec.arm_base, wrist, spec.arm_lengths, spec.arm_bend)
-        for mocap, (a, b) in zip(self._link_mocaps, ((spec.arm_base, elbow), (elbow, wrist))):
+        for mocap, (a, b) in zip(self._link_mocaps, ((spec.arm_base, elbow), (elbow, wrist)), strict=False):
             pos, quat = segment_pose(a, b)
             data.mocap_pos[mocap] = pos
             data.mocap_quat[mocap] = quat

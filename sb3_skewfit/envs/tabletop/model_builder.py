@@ -25,8 +25,8 @@ from typing import Any
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import mujoco
+import numpy as np
 
 #: Folder of the default XML of each scene (see :func:`sb3_skewfit.envs.tabletop.write_scene_assets`).
 ASSET_DIR = Path(__file__).resolve().parent / "assets"
@@ -321,7 +321,7 @@ def _object_xml(spec: SceneSpec, c: dict[str, str]) -> tuple[str, str, str]:
         return body, pairs, ""
     if spec.task == "pickup":
         a, s = spec.cube_half_size, spec.sphere_radius
-        y0, z0 = spec.object_start
+        _y0, _z0 = spec.object_start
         body = (
             f'    <body name="object" pos="{_fmt(spec.object_x, 0, 0)}">\n'
             # x is fixed for the object and the arm (App. D): the cube slides in y and z only.
