@@ -124,8 +124,9 @@ def cmd_train(argv: list[str]) -> None:
     import sb3_skewfit.policies  # noqa: F401
 
     # -params values are eval'd in rl_zoo3.utils: let them name the package's classes too.
-    rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]
-    rl_zoo3.train.ExperimentManager = make_experiment_manager(args.variant, args.final_eval_episodes, args.keep_checkpoints)
+    rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]  # type: ignore[attr-defined]
+    manager = make_experiment_manager(args.variant, args.final_eval_episodes, args.keep_checkpoints)
+    rl_zoo3.train.ExperimentManager = manager  # type: ignore[misc]
     _save_on_sigterm()
     sys.argv = [
         "sb3_skewfit train",

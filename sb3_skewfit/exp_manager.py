@@ -31,9 +31,9 @@ def make_experiment_manager(  # noqa: C901  (one class of small overrides, count
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
     # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
-    exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer
-    exp_manager_module.LatentSkewFitReplayBuffer = LatentSkewFitReplayBuffer
-    exp_manager_module.sb3_skewfit = sb3_skewfit
+    exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer  # type: ignore[attr-defined]
+    exp_manager_module.LatentSkewFitReplayBuffer = LatentSkewFitReplayBuffer  # type: ignore[attr-defined]
+    exp_manager_module.sb3_skewfit = sb3_skewfit  # type: ignore[attr-defined]
 
     class SkewFitExperimentManager(ExperimentManager):
         def read_hyperparameters(self):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -104,16 +104,17 @@ def _goal_observation_space(space: spaces.Space) -> spaces.Dict:
 def _latent_observation_space(space: spaces.Space) -> spaces.Dict:
     ok = isinstance(space, spaces.Dict) and set(GOAL_ENV_KEYS) <= set(space.spaces)
     if ok:
+        assert isinstance(space, spaces.Dict)
         shapes = {space.spaces[k].shape for k in GOAL_ENV_KEYS}
         ok = len(shapes) == 1 and all(
-            len(space.spaces[k].shape) == 1 and space.spaces[k].dtype == np.float32 for k in GOAL_ENV_KEYS
+            len(space.spaces[k].shape or ()) == 1 and space.spaces[k].dtype == np.float32 for k in GOAL_ENV_KEYS
         )
     if not ok:
         raise ValueError(
             "LatentSkewFitReplayBuffer needs the latent observation space of a LatentGoalVecEnv "
             f"(observation, achieved_goal, desired_goal: float32 vectors of one size), got {space}"
         )
-    return space
+    return cast(spaces.Dict, space)
 
 
 _CHECKS: dict[str, Callable[[Any], Any]] = {

@@ -266,7 +266,8 @@ class CompactHerReplayBuffer(HerReplayBuffer):
             n = (self.pos - start) % self.buffer_size
             if n and not self.storage.episode_lost(env_idx):
                 live[(start + np.arange(n)) % self.buffer_size, env_idx] = True
-        return np.nonzero(live)
+        transitions, envs = np.nonzero(live)
+        return transitions, envs
 
     # ------------------------------------------------------------------ RL batches
     def _source_counts(self, batch_size: int) -> dict[str, int]:

@@ -16,7 +16,7 @@ latents the policy sees, the frames arrive through ``info["frames"]`` and are ke
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch as th
@@ -33,7 +33,7 @@ from sb3_skewfit.vec_env.latent_goal import LatentGoalVecEnv, latent_distance_re
 def latent_frame_shape(env: VecEnv | None, frame_shape: Sequence[int] | None) -> tuple[int, ...]:
     """The shape of the frames a latent buffer stores: ``frame_shape``, or the LatentGoalVecEnv's."""
     if frame_shape is None:
-        wrapper = unwrap_vec_wrapper(env, LatentGoalVecEnv)
+        wrapper = None if env is None else unwrap_vec_wrapper(env, LatentGoalVecEnv)
         if wrapper is None:
             raise ValueError(
                 "LatentSkewFitReplayBuffer needs the env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv "
@@ -98,7 +98,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
             frame_keys=None,
             **kwargs,
         )
-        self.latent_dim = int(observation_space.spaces["observation"].shape[0])
+        self.latent_dim = int(cast(spaces.Box, observation_space.spaces["observation"]).shape[0])
         self.prior_goal_distribution: str = checked["prior_goal_distribution"]
         # Per-dimension mean and std of the stored states' encodings (last refresh).
         self.latent_mean: np.ndarray | None = None
@@ -201,7 +201,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         """``n`` latents from the prior p(z) (Alg. 2 l. 14): N(0, I), or the Gaussian fitted to the
         encodings with ``prior_goal_distribution="fitted"``."""
         z = self.rng.standard_normal((n, self.latent_dim))
-        if self.prior_goal_distribution == "fitted" and self.latent_mean is not None:
+        if self.prior_goal_distribution == "fitted" and self.latent_mean is not None and self.latent_std is not None:
             z = self.latent_mean + self.latent_std * z
         return z.astype(np.float32)
 

@@ -337,8 +337,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     def _sample_prior_pool(self, model: DensityModel) -> np.ndarray | None:
         if self.prior_pool_size <= 0 or not hasattr(model, "sample"):
             return None
-        x = model.sample(self.prior_pool_size, noise=True)
-        x = x.detach().cpu().numpy() if isinstance(x, th.Tensor) else np.asarray(x)
+        sampled = model.sample(self.prior_pool_size, noise=True)
+        x = sampled.detach().cpu().numpy() if isinstance(sampled, th.Tensor) else np.asarray(sampled)
         space = self.observation_space.spaces["achieved_goal"]
         x = x.reshape((self.prior_pool_size, *self.obs_shape["achieved_goal"]))
         if isinstance(space, spaces.Box):

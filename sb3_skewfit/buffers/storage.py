@@ -19,7 +19,7 @@ included) reads every key alike.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium import spaces
@@ -54,7 +54,7 @@ def select_frame_keys(observation_space: spaces.Dict, frame_keys: str | Sequence
         found = [k for k in spaces_ if k in GOAL_ENV_KEYS and is_frame_space(spaces_[k])]
         groups: dict[tuple, list[str]] = {}
         for k in found:
-            groups.setdefault(spaces_[k].shape, []).append(k)
+            groups.setdefault(tuple(spaces_[k].shape or ()), []).append(k)
         if not groups:
             return []
         return max(groups.values(), key=lambda g: (len(g), "observation" in g))
@@ -279,6 +279,7 @@ class ImageKeyStorage(FrameStorage):
         if achieved_goal_is_observation and "observation" in ring_keys and "achieved_goal" in ring_keys:
             ring_keys.remove("achieved_goal")
         first = observation_space.spaces[frame_keys[0]]
+        assert first.shape is not None and first.dtype is not None  # frame keys are image Boxes
         super().__init__(
             observation_space, first.shape, first.dtype, frame_keys, ring_keys, episode_frames_capacity, max_episode_steps
         )
@@ -332,9 +333,10 @@ class InfoFrameStorage(FrameStorage):
                 "LatentSkewFitReplayBuffer stores the frames of info['frames']: "
                 "wrap the env in sb3_skewfit.vec_env.LatentGoalVecEnv"
             )
-        goal = np.stack([f["goal"] for f in frames])
+        present = cast(list[dict[str, np.ndarray]], frames)
+        goal = np.stack([f["goal"] for f in present])
         return self._add_frames(
             pos,
-            {"observation": np.stack([f["obs"] for f in frames]), "desired_goal": goal},
-            {"observation": np.stack([f["next"] for f in frames]), "desired_goal": goal},
+            {"observation": np.stack([f["obs"] for f in present]), "desired_goal": goal},
+            {"observation": np.stack([f["next"] for f in present]), "desired_goal": goal},
         )
