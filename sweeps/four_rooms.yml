@@ -7,6 +7,6 @@ algos: [sac]
 envs: [SkewFit/FourRooms-v0]
 variants: [null, mle, her]
 seeds: [0, 1, 2, 3, 4]
-n_timesteps: 30000
+n_timesteps: 40000
 save_freq: 5000
 train_args: ["--eval-freq", "5000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]

@@ -20,7 +20,7 @@
 # a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
 
 SkewFit/FourRooms-v0: &four_rooms
-  n_timesteps: 30000               # not in the paper: what the main job affords on two CPU cores
+  n_timesteps: 40000               # not in the paper: what the main job affords in 15 min on two CPU cores
   env_kwargs:
     # Not in the paper (it gives no Four Rooms RL reward): -1 until within the 0.5 success radius.
     # With the env's dense -distance the policy settled at the wall nearest a goal in the far room
@@ -49,9 +49,14 @@ SkewFit/FourRooms-v0: &four_rooms
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback:
-        # C.2: batches of 256, 1000 batches per training, every 1000 steps; after the first (MLE)
-        # training each batch is half uniform, half p_skewed (Alg. 2 l. 29-30).
-        schedule: four_rooms
+        # C.2: batches of 256, every 1000 steps, the first (MLE) training 1000 batches; after it each
+        # batch is half uniform, half p_skewed (Alg. 2 l. 29-30). Deviation: the skewed trainings are
+        # 250 batches instead of C.2's 1000 (the VAE is warm-started; this frees a quarter of the
+        # wall time for 40K instead of 30K RL steps; benchmarks/RESULTS.md).
+        schedule:
+          - {until: 1000, every: 1000, batches: 1000, skew: false}
+          - {until: null, every: 1000, batches: 250, skew: true}
+        batch_size: 256
         model_class: mlp
         vae_kwargs:                # C.2: [400, 300] ReLU encoder/decoder, latent 8, fixed-variance Gaussian decoder
           latent_dim: 8
