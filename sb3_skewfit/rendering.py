@@ -1,7 +1,7 @@
 """Fast offscreen rendering of MuJoCo scenes at the small image sizes of the paper (48 x 48, App. C.5).
 
-A 48 x 48 frame costs well under a millisecond with Mesa's software rasteriser if the expensive parts
-of MuJoCo's default pipeline are switched off: shadow passes, multisampling, reflections, skybox,
+A 48 x 48 frame is cheap with Mesa's software rasteriser if the expensive parts of MuJoCo's
+default pipeline are switched off (benchmarks/RESULTS.md measures it): shadow passes, multisampling, reflections, skybox,
 fog, haze, and a full-size offscreen buffer. :class:`OffscreenRenderer` does all of that, creates its
 OpenGL context lazily (so that a ``SubprocVecEnv`` worker gets its own context instead of a copy of
 the parent's) and refreshes the kinematics before every frame.

@@ -11,8 +11,14 @@ NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOK_DIR.glob("*.ipynb"))
 
 
-def test_notebooks_are_found():
-    assert NOTEBOOKS, f"no notebooks in {NOTEBOOK_DIR}"
+def test_every_notebook_the_readme_names_exists_and_runs_here():
+    import re
+
+    readme = (NOTEBOOK_DIR.parent / "README.md").read_text()
+    named = set(re.findall(r"notebooks/([\w-]+\.ipynb)", readme))
+    assert named, "the README names no notebook"
+    # Each one the README points to is collected by test_notebook_runs below.
+    assert named <= {p.name for p in NOTEBOOKS}, f"missing from {NOTEBOOK_DIR}: {sorted(named - {p.name for p in NOTEBOOKS})}"
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])

@@ -26,6 +26,13 @@ def test_readme_drop_in_example_runs():
 
 
 def test_readme_test_command_is_the_ci_command():
-    ci = (README.parent / ".ci" / "run").read_text()
-    command = re.search(r"&& (python -m pytest[^\n`]*)", README.read_text()).group(1)
-    assert command.strip() in ci.splitlines()
+    ci_lines = [line.strip() for line in (README.parent / ".ci" / "run").read_text().splitlines()]
+    ci_lines = [line for line in ci_lines if line and not line.startswith("#")]
+    match = re.search(r"```bash\n(pip install torch==[^\n]*&& (python -m pytest[^\n`]*))\n```", README.read_text())
+    assert match, "the README's test command block is missing"
+    # CI ends with exactly the README's test command ...
+    assert ci_lines[-1] == match.group(2).strip()
+    # ... after installing what the README installs: the same torch pin, then the test extras.
+    torch_pin = re.search(r"torch==[\d.]+", match.group(1)).group(0)
+    assert f"python -m pip install -q {torch_pin}" in ci_lines
+    assert 'python -m pip install -q ".[test]"' in ci_lines
