@@ -22,9 +22,7 @@ def make_experiment_manager(  # noqa: C901  (one class of small overrides, count
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
     import sb3_skewfit
-    import sb3_skewfit.buffers
-    import sb3_skewfit.callbacks
-    import sb3_skewfit.policies
+    import sb3_skewfit.policies  # policy_kwargs strings name its extractor
     from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback

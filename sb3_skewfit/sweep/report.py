@@ -13,13 +13,20 @@ from sb3_skewfit.sweep.spec import Sweep
 
 
 # ------------------------------------------------------------------------------------ report
-def iter_evaluation_rows(sweep: Sweep) -> Iterator[dict[str, Any]]:
-    """One row per (run, evaluation step, metric), finished and partial runs alike."""
+def read_results(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
+    """Run id -> the run's ``result.json`` (None while it is not done)."""
+    return {spec.run_id: read_result(os.path.join(sweep.out, "runs", spec.run_id)) for spec in sweep.runs()}
+
+
+def iter_evaluation_rows(sweep: Sweep, results: dict[str, dict[str, Any] | None] | None = None) -> Iterator[dict[str, Any]]:
+    """One row per (run, evaluation step, metric), finished and partial runs alike (``results``:
+    :func:`read_results` of the sweep, read here when not given)."""
+    results = read_results(sweep) if results is None else results
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
         if not os.path.isdir(run_dir):
             continue
-        result = read_result(run_dir)
+        result = results[spec.run_id]
         evaluations = result["evaluations"] if result else run_evaluations(run_dir, spec.algo)
         alpha = result["alpha"] if result else config_alpha(experiment_folders(run_dir, spec.algo))
         for row in evaluations:
@@ -54,7 +61,8 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
 
     folder = os.path.join(sweep.out, "report")
     os.makedirs(folder, exist_ok=True)
-    rows = list(iter_evaluation_rows(sweep))
+    run_results = read_results(sweep)
+    rows = list(iter_evaluation_rows(sweep, run_results))
     paths = {
         "csv": os.path.join(folder, "evaluations.csv"),
         "json": os.path.join(folder, "evaluations.json"),
@@ -80,7 +88,7 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     ]
     finals: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for spec in sweep.runs():
-        result = read_result(os.path.join(sweep.out, "runs", spec.run_id))
+        result = run_results[spec.run_id]
         key = (spec.env, method_label({"algo": spec.algo, "variant": spec.variant or "default", "override": spec.override}))
         finals.setdefault(key, [])
         if result is not None:
