@@ -13,9 +13,12 @@ variants keyed ``"<env id>#<variant>"`` (e.g. the alpha = 0 /
 RIG baselines); ``--variant`` picks one. Every other flag is rl_zoo3's own (-n, --seed, -f,
 --tensorboard-log, -params, --progress, -conf, --eval-freq, ...).
 
-Two additions to the zoo's behaviour: an entry may hold ``eval_env_kwargs`` (keyword arguments of
-the evaluation env on top of ``env_kwargs``, e.g. ``eval_goals: true`` for the presampled goal
-images; ``--eval-env-kwargs`` overrides them), and the zoo's evaluation callback is a
+The chosen entry is resolved into an ordinary rl_zoo3 config (a python config module under
+``<log folder>/<algo>/resolved_configs/``, see :func:`sb3_skewfit.zoo_config.resolve_entry`) and
+passed to rl_zoo3 with ``-conf``; plain ``python -m rl_zoo3.train ... -conf <that file>`` trains
+the same thing. An entry may hold ``eval_env_kwargs`` (keyword arguments of the evaluation env on
+top of ``env_kwargs``, e.g. ``eval_goals: true`` for the presampled goal images): they become
+rl_zoo3's ``--eval-env-kwargs``, which, given, overrides them. The zoo's evaluation callback is a
 :class:`~sb3_skewfit.callbacks.GoalEvalCallback` (true-state final metrics, the training VAE).
 """
 
@@ -33,6 +36,9 @@ from sb3_skewfit.zoo_config import (
     check_algo,
     check_env_id,
     default_config,
+    parse_store_dict,
+    resolve_entry,
+    split_dotted_params,
 )
 
 DEFAULT_ENV = "SkewFit/FourRooms-v0"
@@ -63,15 +69,6 @@ sb3_skewfit flags:
 """
 
 
-def _zoo_argv(rest: list[str], algo: str, env_id: str, has_conf: bool, algo_flag: str) -> list[str]:
-    argv = [algo_flag, algo, "--env", env_id, *rest]
-    if not has_conf:
-        argv += ["-conf", default_config(algo)]
-    if "--gym-packages" not in rest:
-        argv += ["--gym-packages", ENV_PACKAGE]
-    return argv
-
-
 def cmd_train(argv: list[str]) -> None:
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--algo", default=DEFAULT_ALGO)
@@ -82,6 +79,12 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--no-progress", action="store_true")
     pre.add_argument("--keep-checkpoints", type=int, default=None)
     pre.add_argument("-i", "--trained-agent", default="")
+    pre.add_argument("-conf", "--conf-file", default=None)
+    pre.add_argument("-params", "--hyperparams", nargs="+", action="extend", default=[])
+    pre.add_argument("--env-kwargs", nargs="+", action="extend", default=None)
+    pre.add_argument("--eval-env-kwargs", nargs="+", action="extend", default=None)
+    pre.add_argument("-f", "--log-folder", default="logs")
+    pre.add_argument("--gym-packages", nargs="+", action="extend", default=None)
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
     if args.keep_checkpoints is not None and args.keep_checkpoints < 1:
@@ -115,24 +118,39 @@ def cmd_train(argv: list[str]) -> None:
         print("rl_zoo3 flags (all accepted):\n")
     check_algo(args.algo)
     check_env_id(args.env)
-    has_conf = any(a in ("-conf", "--conf-file") for a in rest)
-    if not has_conf:
-        default_config(args.algo)  # a clear error before the zoo starts
-    import rl_zoo3.train
-    import rl_zoo3.utils
+    from sb3_skewfit import _zoo_compat
 
-    import sb3_skewfit.policies  # noqa: F401
-
-    # -params values are eval'd in rl_zoo3.utils: let them name the package's classes too.
-    rl_zoo3.utils.sb3_skewfit = sys.modules["sb3_skewfit"]  # type: ignore[attr-defined]
-    manager = make_experiment_manager(args.variant, args.final_eval_episodes, args.keep_checkpoints)
-    rl_zoo3.train.ExperimentManager = manager  # type: ignore[misc]
+    _zoo_compat.name_package_in_params()
+    zoo_argv = ["--algo", args.algo, "--env", args.env, "-f", args.log_folder, *rest]
+    zoo_argv += ["--gym-packages", *(args.gym_packages or [ENV_PACKAGE]), *_config_argv(args)]
+    if args.help:
+        zoo_argv.append("--help")
     _save_on_sigterm()
-    sys.argv = [
-        "sb3_skewfit train",
-        *_zoo_argv(rest + (["--help"] if args.help else []), args.algo, args.env, has_conf, "--algo"),
-    ]
-    rl_zoo3.train.train()
+    manager = make_experiment_manager(args.final_eval_episodes, args.keep_checkpoints)
+    _zoo_compat.run_train(manager, ["sb3_skewfit train", *zoo_argv])
+
+
+def _config_argv(args: argparse.Namespace) -> list[str]:
+    """rl_zoo3's ``-conf`` (the entry resolved into a python config), ``-params``, ``--env-kwargs``
+    and ``--eval-env-kwargs`` for ``train``."""
+    plain_params, dotted = split_dotted_params(args.hyperparams)
+    argv = ["-params", *plain_params] if plain_params else []
+    if args.env_kwargs:
+        argv += ["--env-kwargs", *args.env_kwargs]
+    conf = args.conf_file or default_config(args.algo)
+    if conf.endswith((".yml", ".yaml")):
+        resolved = resolve_entry(conf, args.env, args.variant, dotted, args.algo)
+        conf = resolved.write(os.path.join(args.log_folder, args.algo, "resolved_configs"))
+        eval_kwargs = args.eval_env_kwargs or resolved.eval_env_kwargs_args(parse_store_dict(args.env_kwargs))
+        print(f"Resolved config: {conf} ({resolved.key} of {resolved.source}); plain rl_zoo3 trains it with")
+        print(f"  {resolved.plain_command(conf)}")
+    else:  # a python config (file or module) goes to rl_zoo3 as it is
+        if args.variant or dotted:
+            what = f"--variant {args.variant}" if args.variant else "-params NAME.KEYWORD:VALUE"
+            raise CLIError(f"{what} needs a .yml config; -conf {conf} is a python config: set the entry there")
+        eval_kwargs = args.eval_env_kwargs
+    argv += ["-conf", conf]
+    return argv + (["--eval-env-kwargs", *eval_kwargs] if eval_kwargs else [])
 
 
 def _check_optimize_dependencies(rest: list[str]) -> None:
@@ -169,34 +187,21 @@ def cmd_enjoy(argv: list[str]) -> None:
     args, rest = pre.parse_known_args(argv)
     check_algo(args.algo)
     check_env_id(args.env)
-    import rl_zoo3.enjoy
-
-    original = rl_zoo3.enjoy.get_saved_hyperparams
-
-    def saved_hyperparams(*a, **kw):
-        hyperparams, stats_path = original(*a, **kw)
-        # rl_zoo3 passes the env to ``load`` only for "HerReplayBuffer" configs; ours is a subclass.
-        if "SkewFitReplayBuffer" in str(hyperparams.get("replay_buffer_class", "")):
-            hyperparams["replay_buffer_class"] = "HerReplayBuffer"
-        return hyperparams, stats_path
-
-    rl_zoo3.enjoy.get_saved_hyperparams = saved_hyperparams
-
     from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
+    from sb3_skewfit import _zoo_compat
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.vec_env import LatentGoalVecEnv
 
+    def fix_hyperparams(hyperparams):
+        # rl_zoo3 passes the env to ``load`` only for "HerReplayBuffer" configs; ours are subclasses.
+        if "SkewFitReplayBuffer" in str(hyperparams.get("replay_buffer_class", "")):
+            hyperparams["replay_buffer_class"] = "HerReplayBuffer"
+        return hyperparams
+
     model_paths: list[str] = []
-    original_model_path, original_create_env = rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env
 
-    def get_model_path(*a, **kw):
-        found = original_model_path(*a, **kw)
-        model_paths.append(found[1])
-        return found
-
-    def create_test_env(*a, **kw):
-        env = original_create_env(*a, **kw)
+    def on_test_env(env):
         latent = unwrap_vec_wrapper(env, LatentGoalVecEnv)
         if latent is not None:
             # The policy acts on latents: encode with the VAE trained alongside it.
@@ -207,11 +212,10 @@ def cmd_enjoy(argv: list[str]) -> None:
             latent.load_vae_weights(checkpoint)
         return env
 
-    rl_zoo3.enjoy.get_model_path, rl_zoo3.enjoy.create_test_env = get_model_path, create_test_env
-    sys.argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, *rest]
+    zoo_argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, *rest]
     if "--gym-packages" not in rest:
-        sys.argv += ["--gym-packages", ENV_PACKAGE]
-    rl_zoo3.enjoy.enjoy()
+        zoo_argv += ["--gym-packages", ENV_PACKAGE]
+    _zoo_compat.run_enjoy(zoo_argv, fix_hyperparams, model_paths.append, on_test_env)
 
 
 def cmd_record_video(argv: list[str]) -> None:
@@ -236,16 +240,12 @@ def cmd_record_video(argv: list[str]) -> None:
     check_algo(args.algo)
     check_env_id(args.env)
     import numpy as np
-    from rl_zoo3.utils import EnvironmentName, StoreDict, get_model_path
+    from rl_zoo3.utils import EnvironmentName, get_model_path
 
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.video import record_video
 
-    env_kwargs: dict[str, Any] = {}
-    if args.env_kwargs:
-        holder = argparse.Namespace()
-        StoreDict(option_strings=[], dest="env_kwargs")(parser, holder, args.env_kwargs)
-        env_kwargs = holder.env_kwargs
+    env_kwargs: dict[str, Any] = parse_store_dict(args.env_kwargs) or {}
     try:
         name_prefix, model_path, log_path = get_model_path(
             args.exp_id,

@@ -1,85 +1,54 @@
-"""rl_zoo3's ExperimentManager for the Skew-Fit configs: variants, the Skew-Fit buffers, VAE saving,
+"""rl_zoo3's ExperimentManager for the Skew-Fit runs: the goal evaluation callback, VAE saving,
 checkpoint sets, resumption and a final evaluation on the env's own goals."""
 
 from __future__ import annotations
 
 import os
 import re
-import types
+import shutil
 from typing import Any
 
-from sb3_skewfit.zoo_config import CLIError, apply_dotted_params, config_entries, load_config, variant_key
 
+def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int | None = None):  # noqa: C901
+    """rl_zoo3's ExperimentManager, taught VAE saving, checkpoint sets, resumption and a final
+    evaluation on the env's own goals (``final_eval_episodes`` > 0).
 
-def make_experiment_manager(  # noqa: C901  (one class of small overrides, counted as one function)
-    variant: str | None, final_eval_episodes: int = 0, keep_checkpoints: int | None = None
-):
-    """rl_zoo3's ExperimentManager, taught the config variants, the Skew-Fit buffer, VAE saving and
-    a final evaluation on the env's own goals (``final_eval_episodes`` > 0)."""
-    import rl_zoo3.exp_manager as exp_manager_module
-    import yaml
+    It reads ordinary zoo configs: the CLI hands it an entry resolved by
+    :func:`sb3_skewfit.zoo_config.resolve_entry` (``C901``: one class of small overrides).
+    """
     from rl_zoo3.exp_manager import ExperimentManager
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
-    import sb3_skewfit
-    import sb3_skewfit.policies  # policy_kwargs strings name its extractor
-    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
+    import sb3_skewfit.policies  # noqa: F401  (the configs' policy_kwargs name its extractor)
+    from sb3_skewfit._zoo_compat import continued_num_timesteps
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
-    # replay_buffer_class / policy_kwargs strings are eval'd in rl_zoo3.exp_manager's globals.
-    exp_manager_module.SkewFitReplayBuffer = SkewFitReplayBuffer  # type: ignore[attr-defined]
-    exp_manager_module.LatentSkewFitReplayBuffer = LatentSkewFitReplayBuffer  # type: ignore[attr-defined]
-    exp_manager_module.sb3_skewfit = sb3_skewfit  # type: ignore[attr-defined]
-
     class SkewFitExperimentManager(ExperimentManager):
-        def read_hyperparameters(self):
-            if not (self.config.endswith(".yml") or self.config.endswith(".yaml")):
-                return super().read_hyperparameters()
-            entries = load_config(self.config)
-            env_id = self.env_name.gym_id
-            key = variant_key(env_id, variant)
-            if key not in entries:
-                if variant:
-                    raise CLIError(
-                        f"no --variant {variant!r} for {env_id} in {self.config}: "
-                        f"variants are {config_entries(entries, env_id)}"
-                    )
-                if "default" not in entries:
-                    raise CLIError(f"no hyperparameters for {env_id} in {self.config}: entries are {sorted(entries)}")
-                key = "default"
-            entry = dict(entries[key])
-            # ``-params replay_buffer_kwargs.alpha:-0.5``: one keyword of a dict-valued entry.
-            dotted = {k: v for k, v in (self.custom_hyperparams or {}).items() if "." in k}
-            for k in dotted:
-                del self.custom_hyperparams[k]
-            entry = apply_dotted_params(entry, dotted, f"{key} in {self.config}")
-            # Not an rl_zoo3 key: the evaluation env's kwargs on top of env_kwargs.
-            eval_env_kwargs = entry.pop("eval_env_kwargs", None) or {}
-            if not isinstance(eval_env_kwargs, dict):
-                raise CLIError(f"eval_env_kwargs of {key} in {self.config} must be a mapping, got {eval_env_kwargs!r}")
-            # rl_zoo3 reads the file again and picks the env id's entry: hand it the chosen one.
-            selected = {env_id: entry}
-            exp_manager_module.yaml = types.SimpleNamespace(safe_load=lambda _f: selected)
-            try:
-                result = super().read_hyperparameters()
-            finally:
-                exp_manager_module.yaml = yaml
-            if self._eval_env_kwargs_args is None:
-                env_kwargs = self.env_kwargs or entry.get("env_kwargs") or {}
-                if isinstance(env_kwargs, str):
-                    env_kwargs = eval(env_kwargs)
-                self.eval_env_kwargs = {**env_kwargs, **eval_env_kwargs}
-            return result
+        def _save_config(self, saved_hyperparams) -> None:
+            super()._save_config(saved_hyperparams)
+            if self.config and self.config.endswith(".py") and os.path.isfile(self.config):
+                # The resolved config the run was read from, beside rl_zoo3's config.yml.
+                shutil.copyfile(self.config, os.path.join(self.params_path, "resolved_config.py"))
 
         def create_callbacks(self):
-            # The zoo's EvalCallback, with the true-state metrics and the training VAE.
-            exp_manager_module.EvalCallback = GoalEvalCallback
-            try:
-                super().create_callbacks()
-            finally:
-                exp_manager_module.EvalCallback = EvalCallback
+            super().create_callbacks()
+            for i, cb in enumerate(self.callbacks):
+                if type(cb) is EvalCallback:
+                    # The zoo's evaluation, with the true-state metrics and the training VAE.
+                    self.callbacks[i] = GoalEvalCallback(
+                        cb.eval_env,
+                        callback_on_new_best=cb.callback_on_new_best,
+                        n_eval_episodes=cb.n_eval_episodes,
+                        eval_freq=cb.eval_freq,
+                        log_path=os.path.dirname(cb.log_path) if cb.log_path else None,
+                        best_model_save_path=cb.best_model_save_path,
+                        deterministic=cb.deterministic,
+                        render=cb.render,
+                        verbose=cb.verbose,
+                        warn=cb.warn,
+                    )
             vae_callbacks = [cb for cb in self.callbacks if isinstance(cb, VAETrainingCallback)]
             for i, cb in enumerate(self.callbacks):
                 if type(cb) is CheckpointCallback:
@@ -155,21 +124,8 @@ def make_experiment_manager(  # noqa: C901  (one class of small overrides, count
             if not self.continue_training or buffer is None or buffer.size() == 0:
                 return super().learn(model)  # an empty buffer needs learning_starts again: the zoo's reset
             # Resumed with its buffer: keep the step count, so the VAE schedule and checkpoint names continue.
-            # Patched on the class for this call: an instance attribute would be saved in checkpoints.
-            cls = type(model)
-            own, original = cls.__dict__.get("learn"), cls.learn
-
-            def learn(self_, *a, **kw):
-                return original(self_, *a, **{**kw, "reset_num_timesteps": False})
-
-            cls.learn = learn
-            try:
+            with continued_num_timesteps(model):
                 return super().learn(model)
-            finally:
-                if own is None:
-                    del cls.learn
-                else:
-                    cls.learn = own
 
     return SkewFitExperimentManager
 

@@ -1,10 +1,15 @@
 """The bundled zoo configs: where they are, their ``ID#variant`` entries, ``_inherit`` / ``_overrides``
-and ``-params NAME.KEYWORD:VALUE``."""
+and ``-params NAME.KEYWORD:VALUE``, and the resolution of one entry into an ordinary rl_zoo3 config
+(a python config module, read by ``python -m rl_zoo3.train -conf <file>``)."""
 
 from __future__ import annotations
 
+import ast
 import difflib
 import os
+import pprint
+import re
+from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
 
@@ -110,3 +115,162 @@ def apply_dotted_params(entry: dict[str, Any], dotted: dict[str, Any], where: st
                 f"-params {dotted_key}: {name} of {where} is {current!r}, not a dict: set all of it with -params {name}:..."
             )
     return entry
+
+
+# --------------------------------------------------------------------------------------------
+# Resolving an entry into an ordinary rl_zoo3 config
+# --------------------------------------------------------------------------------------------
+# Entry values rl_zoo3 evaluates as Python when they are strings (ExperimentManager._preprocess_hyperparams).
+PYTHON_VALUED_KEYS = ("policy_kwargs", "replay_buffer_class", "replay_buffer_kwargs")
+
+# The names a config string may use: the ones rl_zoo3's own configs rely on, and the package's.
+RESOLVED_HEADER_IMPORTS = """\
+import numpy as np
+import torch
+import torch as th
+from stable_baselines3 import HerReplayBuffer
+from torch import nn
+
+import sb3_skewfit
+import sb3_skewfit.policies
+from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
+"""
+
+
+@dataclass
+class ResolvedEntry:
+    """One config entry as plain rl_zoo3 takes it, and what rl_zoo3 takes as flags instead."""
+
+    env_id: str
+    key: str  # the entry it came from: "<env id>", "<env id>#<variant>" or "default"
+    source: str  # the config file
+    hyperparams: dict[str, Any]
+    eval_env_kwargs: dict[str, Any] = field(default_factory=dict)  # the entry's additions for the evaluation env
+    algo: str = "ALGO"
+
+    def eval_env_kwargs_args(self, env_kwargs: dict[str, Any] | None = None) -> list[str]:
+        """``--eval-env-kwargs`` values for rl_zoo3: the training env's kwargs (``env_kwargs``, the
+        ``--env-kwargs`` given, else the entry's) with the entry's ``eval_env_kwargs`` on top.
+
+        Without the flag rl_zoo3 would build the evaluation env from ``--env-kwargs`` alone, not
+        from the config's ``env_kwargs``.
+        """
+        base = env_kwargs if env_kwargs is not None else self.hyperparams.get("env_kwargs") or {}
+        merged = {**base, **self.eval_env_kwargs}
+        return [
+            f"{name}:{_python_value(name, value, self.key, '--env-kwargs / eval_env_kwargs')}"
+            for name, value in merged.items()
+        ]
+
+    def plain_command(self, path: str) -> str:
+        """The plain rl_zoo3 command that trains this entry from the config written at ``path``."""
+        command = f"python -m rl_zoo3.train --algo {self.algo} --env {self.env_id} --gym-packages sb3_skewfit -conf {path}"
+        flags = self.eval_env_kwargs_args()
+        return command + (" --eval-env-kwargs " + " ".join(f'"{flag}"' for flag in flags) if flags else "")
+
+    def python_source(self) -> str:
+        """A python config module (``hyperparams = {env_id: {...}}``) that rl_zoo3 reads with ``-conf``."""
+        lines = [f"    {self.env_id!r}: {{"]
+        for name, value in self.hyperparams.items():
+            source = _python_value(name, value, self.key, self.source)
+            wrapped = pprint.pformat(value, width=96, sort_dicts=False)
+            separator = " "
+            if not isinstance(value, str) and "\n" in wrapped:  # a long literal, on lines of its own
+                separator, source = "\n            ", wrapped.replace("\n", "\n            ")
+            lines.append(f"        {name!r}:{separator}{source},")
+        lines.append("    },")
+        body = "\n".join(lines)
+        return (
+            f'"""The {self.key!r} entry of {self.source}, resolved into an ordinary rl_zoo3 config.\n\n'
+            f"Plain rl_zoo3 trains it with\n\n    {self.plain_command('<this file>')}\n"
+            '"""\n\n'
+            f"{RESOLVED_HEADER_IMPORTS}\n"
+            f"hyperparams = {{\n{body}\n}}\n"
+        )
+
+    def write(self, folder: str) -> str:
+        """Write :meth:`python_source` to ``folder/<entry>-<content hash>.py`` (atomic; runs that
+        resolve the same entry with the same overrides share the file) and return its path."""
+        import hashlib
+
+        text = self.python_source()
+        digest = hashlib.sha256(text.encode()).hexdigest()[:10]
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "-", self.key).strip("-")
+        os.makedirs(folder, exist_ok=True)
+        path = os.path.join(folder, f"{name}-{digest}.py")
+        if not os.path.isfile(path):
+            tmp = f"{path}.{os.getpid()}.tmp"
+            with open(tmp, "w") as f:
+                f.write(text)
+            os.replace(tmp, path)
+        return path
+
+
+def _python_value(name: str, value: Any, key: str, source: str) -> str:
+    """The Python source of one entry value: a string rl_zoo3 would evaluate stays that expression
+    (checked to parse, not run), anything else is written as its literal."""
+    if name in PYTHON_VALUED_KEYS and isinstance(value, str):
+        try:
+            ast.parse(value, mode="eval")
+        except SyntaxError as e:
+            raise CLIError(f"{name} of {key} in {source} is not a Python expression ({e.msg}): {value!r}") from None
+        return value
+    text = repr(value)
+    try:
+        same = ast.literal_eval(text) == value
+    except (ValueError, SyntaxError):
+        same = False
+    if not same:
+        raise CLIError(f"{name} of {key} in {source} must be a number, string, list or mapping, got {value!r}")
+    return text
+
+
+def resolve_entry(
+    config_path: str, env_id: str, variant: str | None, dotted: dict[str, Any] | None = None, algo: str = "ALGO"
+) -> ResolvedEntry:
+    """The entry of ``env_id`` (``--variant``: ``"<env id>#<variant>"``, else the env id's, else
+    ``"default"``) with its ``_inherit`` chain and ``-params NAME.KEYWORD:VALUE`` overrides applied,
+    and ``eval_env_kwargs`` split off (rl_zoo3 takes those as ``--eval-env-kwargs``)."""
+    entries = load_config(config_path)
+    key = variant_key(env_id, variant)
+    if key not in entries:
+        if variant:
+            raise CLIError(
+                f"no --variant {variant!r} for {env_id} in {config_path}: variants are {config_entries(entries, env_id)}"
+            )
+        if "default" not in entries:
+            raise CLIError(f"no hyperparameters for {env_id} in {config_path}: entries are {sorted(entries)}")
+        key = "default"
+    entry = entries[key]
+    if not isinstance(entry, dict):
+        raise CLIError(f"{key} in {config_path} must be a mapping of hyperparameters, got {entry!r}")
+    entry = apply_dotted_params(entry, dotted or {}, f"{key} in {config_path}")
+    eval_env_kwargs = entry.pop("eval_env_kwargs", None) or {}
+    if not isinstance(eval_env_kwargs, dict):
+        raise CLIError(f"eval_env_kwargs of {key} in {config_path} must be a mapping, got {eval_env_kwargs!r}")
+    env_kwargs = entry.get("env_kwargs")
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise CLIError(f"env_kwargs of {key} in {config_path} must be a mapping, got {env_kwargs!r}")
+    return ResolvedEntry(env_id, key, os.path.abspath(config_path), entry, dict(eval_env_kwargs), algo)
+
+
+def parse_store_dict(tokens: list[str] | None) -> dict[str, Any] | None:
+    """``["key:value", ...]`` as rl_zoo3's ``StoreDict`` reads ``-params`` / ``--env-kwargs``
+    (values are Python expressions, evaluated by rl_zoo3); None for None."""
+    if tokens is None:
+        return None
+    import argparse
+
+    from rl_zoo3.utils import StoreDict
+
+    holder = argparse.Namespace()
+    StoreDict(option_strings=[], dest="values")(argparse.ArgumentParser(), holder, tokens)
+    return holder.values
+
+
+def split_dotted_params(tokens: list[str]) -> tuple[list[str], dict[str, Any]]:
+    """``-params`` tokens for rl_zoo3 (``NAME:VALUE``) and the ``NAME.KEYWORD:VALUE`` ones, read,
+    that :func:`resolve_entry` applies to the entry."""
+    plain = [t for t in tokens if "." not in t.split(":", 1)[0]]
+    dotted = [t for t in tokens if "." in t.split(":", 1)[0]]
+    return plain, parse_store_dict(dotted) or {}

@@ -71,7 +71,7 @@ def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
     if algo == "tqc":
         assert "top_quantiles_to_drop_per_net" in config
     else:
-        assert "alpha=-2.5" in config and "reward_scale" in config
+        assert "alpha: -2.5" in config and "reward_scale" in config
 
 
 def test_bundled_configs_are_installed():
@@ -80,7 +80,7 @@ def test_bundled_configs_are_installed():
         with open(path) as f:
             entries = yaml.safe_load(f)
         assert "SkewFit/FourRooms-v0" in entries and "SkewFit/FourRooms-v0#mle" in entries
-        assert "alpha=0.0" in entries["SkewFit/FourRooms-v0#mle"]["replay_buffer_kwargs"]
+        assert entries["SkewFit/FourRooms-v0#mle"]["replay_buffer_kwargs"]["alpha"] == 0.0
 
 
 @pytest.mark.parametrize(
@@ -180,7 +180,7 @@ def test_td3_and_mle_variant(tmp_path):
     )
     assert result.returncode == 0, result.stderr[-3000:]
     config = (tmp_path / "logs" / "td3" / "SkewFit-FourRooms-v0_1" / "SkewFit-FourRooms-v0" / "config.yml").read_text()
-    assert "alpha=0.0" in config
+    assert "alpha: 0.0" in config
 
 
 def test_plot_learning_curves(tmp_path):

@@ -532,7 +532,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
     for env_id, table in TABLE_3.items():
         for variant in ("", "#rig", "#hazan", "#cpu", "#rig-cpu"):
             entry = entries[env_id + variant]
-            kwargs = eval(entry["replay_buffer_kwargs"])
+            kwargs = entry["replay_buffer_kwargs"]
             wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.vec_env.LatentGoalVecEnv"]
             vae = entry["callback"][0]["sb3_skewfit.callbacks.VAETrainingCallback"]
             assert entry["replay_buffer_class"] == "LatentSkewFitReplayBuffer"
@@ -601,7 +601,7 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
     # The logger prints "eval/" once, then its keys indented.
     assert "|    final_angle_difference" in result.stdout and "|    success_rate" in result.stdout
     config = (run_dir / "SkewFit-VisualDoor-v0" / "config.yml").read_text()
-    assert "alpha=-0.5" in config and "LatentSkewFitReplayBuffer" in config
+    assert "alpha: -0.5" in config and "LatentSkewFitReplayBuffer" in config
     # enjoy encodes with the VAE saved beside the model.
     result = run_cli(
         ["enjoy", "--algo", "sac", "--env", ENV_ID, "-f", "logs", "--no-render", "-n", "110", "--num-threads", "1"], tmp_path

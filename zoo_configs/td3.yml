@@ -40,7 +40,7 @@ SkewFit/FourRooms-v0: &four_rooms
   replay_buffer_class: SkewFitReplayBuffer
   # C.3 / Alg. 2: 20% rollout goals, 30% future, 50% from the exploration goal distribution
   # (p_skewed over the buffer); alpha = -1 (Skew-Fit, Table 3); N = 10 latents for log q (C.1).
-  replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  replay_buffer_kwargs: &four_rooms_buffer {alpha: -1.0, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
@@ -57,13 +57,13 @@ SkewFit/FourRooms-v0: &four_rooms
 # alpha = 0: the same system without skew (MLE density model, uniform buffer goals).
 SkewFit/FourRooms-v0#mle:
   <<: *four_rooms
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  replay_buffer_kwargs: {<<: *four_rooms_buffer, alpha: 0.0}
 
 # Plain SAC + HER on the env's own goals (uniform over the free space): no exploration goals, no VAE.
 SkewFit/FourRooms-v0#her:
   <<: *four_rooms
   replay_buffer_class: HerReplayBuffer
-  replay_buffer_kwargs: "dict(n_sampled_goal=4, goal_selection_strategy='future')"
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: 'future'}
   vec_env_wrapper: null
   callback: null
 
@@ -96,7 +96,7 @@ SkewFit/VisualDoor-v0: &visual_door
   monitor_kwargs: "dict(info_keywords=('is_success', 'angle_difference'))"   # App. D metric in monitor.csv
   replay_buffer_class: LatentSkewFitReplayBuffer
   # Table 3: alpha = -1/2, goals from p_skewed; C.3: 20/30/50 relabelling; Table 2: N = 10 latents for log q.
-  replay_buffer_kwargs: "dict(alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_door_buffer {alpha: -0.5, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, log_prob_precision: 'auto', n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv: &door_wrapper
         latent_dim: 16             # Table 3
@@ -116,7 +116,7 @@ SkewFit/VisualDoor-v0: &visual_door
 # trained on uniform buffer samples), exploration and relabelling goals from the prior (Alg. 2 l. 5, 14).
 SkewFit/VisualDoor-v0#rig: &visual_door_rig
   <<: *visual_door
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_door_rig_buffer {<<: *visual_door_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *door_wrapper
@@ -126,7 +126,7 @@ SkewFit/VisualDoor-v0#rig: &visual_door_rig
 # [100, 10, 1, 0.1, 0.01, 0.001] performed poorly; not in the paper: 0.1 taken (the pusher's best).
 SkewFit/VisualDoor-v0#hazan:
   <<: *visual_door_rig
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10, hazan_lambda=0.1)"
+  replay_buffer_kwargs: {<<: *visual_door_rig_buffer, hazan_lambda: 0.1}
 
 # Two-core CPU profile (deviation from Tables 2-3 and C.3/C.5 to run a few thousand steps in minutes):
 # batch 128, 1 gradient step, 1K steps before training, a 20K buffer, N = 4 latents, VAE batch 32 and
@@ -139,7 +139,7 @@ SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
   gradient_steps: 1                # deviation (Table 2: 2)
   buffer_size: 20000               # deviation (Table 2: 1e5)
   learning_starts: 1000            # deviation (C.3: 10K)
-  replay_buffer_kwargs: "dict(alpha=-0.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: &visual_door_cpu_buffer {<<: *visual_door_buffer, n_importance_samples: 4}
   callback:
     - sb3_skewfit.callbacks.VAETrainingCallback: &cpu_vae
         schedule:                  # deviation (C.5 schedule 1 trains 1000 / 200 batches every 500 steps)
@@ -154,7 +154,7 @@ SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
 
 SkewFit/VisualDoor-v0#rig-cpu:
   <<: *visual_door_cpu
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: {<<: *visual_door_cpu_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *door_wrapper
@@ -165,7 +165,7 @@ SkewFit/VisualPusher-v0: &visual_pusher
   n_timesteps: 500000              # not in the paper: about the 2019 code's pusher run (~510K steps)
   monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"   # App. D metric in monitor.csv
   # Table 3: alpha = -1, goals from q_phi^G (the VAE prior; the VAE itself is trained on p_skewed).
-  replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_pusher_buffer {<<: *visual_door_buffer, alpha: -1.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv: &pusher_wrapper
         latent_dim: 4              # Table 3
@@ -178,31 +178,31 @@ SkewFit/VisualPusher-v0: &visual_pusher
 
 SkewFit/VisualPusher-v0#rig: &visual_pusher_rig
   <<: *visual_pusher
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_pusher_rig_buffer {<<: *visual_pusher_buffer, alpha: 0.0}
 
 # RIG + Hazan et al. (C.3): lambda = 0.1, the best of [1, 0.1, 0.01, 0.001, 0.0001] on pushing.
 SkewFit/VisualPusher-v0#hazan:
   <<: *visual_pusher_rig
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10, hazan_lambda=0.1)"
+  replay_buffer_kwargs: {<<: *visual_pusher_rig_buffer, hazan_lambda: 0.1}
 
 SkewFit/VisualPusher-v0#cpu: &visual_pusher_cpu
   <<: *visual_door_cpu
   monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
-  replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: &visual_pusher_cpu_buffer {<<: *visual_door_cpu_buffer, alpha: -1.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pusher_wrapper
 
 SkewFit/VisualPusher-v0#rig-cpu:
   <<: *visual_pusher_cpu
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: {<<: *visual_pusher_cpu_buffer, alpha: 0.0}
 
 SkewFit/VisualPickup-v0: &visual_pickup
   <<: *visual_door
   n_timesteps: 400000              # not in the paper: about the 2019 code's pickup run (~385K steps)
   monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"   # App. D metric in monitor.csv
   # Table 3: alpha = -1, goals from p_skewed.
-  replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_pickup_buffer {<<: *visual_door_buffer, alpha: -1.0}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv: &pickup_wrapper
         latent_dim: 16             # Table 3
@@ -215,7 +215,7 @@ SkewFit/VisualPickup-v0: &visual_pickup
 
 SkewFit/VisualPickup-v0#rig: &visual_pickup_rig
   <<: *visual_pickup
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10)"
+  replay_buffer_kwargs: &visual_pickup_rig_buffer {<<: *visual_pickup_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
@@ -224,19 +224,19 @@ SkewFit/VisualPickup-v0#rig: &visual_pickup_rig
 # RIG + Hazan et al. (C.3): lambda = 0.01, the best of [1, 0.1, 0.01, 0.001, 0.0001] on picking.
 SkewFit/VisualPickup-v0#hazan:
   <<: *visual_pickup_rig
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=10, hazan_lambda=0.01)"
+  replay_buffer_kwargs: {<<: *visual_pickup_rig_buffer, hazan_lambda: 0.01}
 
 SkewFit/VisualPickup-v0#cpu: &visual_pickup_cpu
   <<: *visual_door_cpu
   monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
-  replay_buffer_kwargs: "dict(alpha=-1.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: &visual_pickup_cpu_buffer {<<: *visual_door_cpu_buffer, alpha: -1.0}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
 
 SkewFit/VisualPickup-v0#rig-cpu:
   <<: *visual_pickup_cpu
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.0, prior_goal_fraction=0.5, log_prob_precision='auto', n_importance_samples=4)"
+  replay_buffer_kwargs: {<<: *visual_pickup_cpu_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.LatentGoalVecEnv:
         <<: *pickup_wrapper
@@ -263,7 +263,7 @@ SkewFit/AntGoal-v0: &ant
   monitor_kwargs: "dict(info_keywords=('is_success', 'xy_distance'))"
   replay_buffer_class: SkewFitReplayBuffer
   # Table 4: alpha = -2.5, N = 10; C.3: 20/30/50 relabelling with p_skewed goals.
-  replay_buffer_kwargs: "dict(alpha=-2.5, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  replay_buffer_kwargs: &ant_buffer {alpha: -2.5, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Table 4 "Sample Goals From p_skewed"
@@ -284,4 +284,4 @@ SkewFit/AntGoal-v0: &ant
 # alpha = 0: the same system without skew (MLE density model, uniform buffer goals).
 SkewFit/AntGoal-v0#mle:
   <<: *ant
-  replay_buffer_kwargs: "dict(alpha=0.0, rollout_goal_fraction=0.2, future_goal_fraction=0.3, skewed_goal_fraction=0.5, prior_goal_fraction=0.0, n_importance_samples=10)"
+  replay_buffer_kwargs: {<<: *ant_buffer, alpha: 0.0}

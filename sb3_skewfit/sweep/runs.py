@@ -277,8 +277,9 @@ def config_alpha(folders: list[str]) -> float | None:
                 text = f.read()
             if "SkewFitReplayBuffer" not in text:
                 return None
-            # The last setting wins: "dict(dict(alpha=-1.0, ...), **{'alpha': -0.5})" is -0.5.
-            found = re.findall(r"(?:\balpha=|'alpha': )(-?[0-9.]+(?:e-?[0-9]+)?)", text)
+            # rl_zoo3 saves the mapping ("alpha: -0.5"); a string config the expression, where the
+            # last setting wins: "dict(dict(alpha=-1.0, ...), **{'alpha': -0.5})" is -0.5.
+            found = re.findall(r"(?:\balpha=|'alpha': |^\s*(?:- )?alpha: )(-?[0-9.]+(?:e-?[0-9]+)?)", text, re.MULTILINE)
             return float(found[-1]) if found else -1.0  # the buffer's default
     return None
 

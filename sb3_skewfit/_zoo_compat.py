@@ -1,0 +1,112 @@
+"""Where ``sb3_skewfit`` reaches into rl_zoo3 beyond its documented use.
+
+rl_zoo3 is used as a command line (``train``, ``enjoy``) with ordinary configs (see
+:mod:`sb3_skewfit.zoo_config`) and extended by subclassing its ``ExperimentManager``
+(:mod:`sb3_skewfit.exp_manager`). What is left is here, one function per reach: each relies on a
+detail of rl_zoo3's code, named in its docstring, and ``tests/test_zoo_compat.py`` checks each
+detail against the installed rl_zoo3, so that a release that changes one fails a test instead of
+a training run. setup.cfg bounds rl_zoo3 to the versions checked.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+
+def name_package_in_params() -> None:
+    """Let ``-params`` values name the package's classes (``replay_buffer_class:sb3_skewfit.buffers.
+    SkewFitReplayBuffer``): rl_zoo3's ``StoreDict`` evaluates them in ``rl_zoo3.utils``' globals."""
+    import rl_zoo3.utils
+
+    import sb3_skewfit
+
+    rl_zoo3.utils.sb3_skewfit = sb3_skewfit  # type: ignore[attr-defined]
+
+
+def run_train(manager_class: type, argv: list[str]) -> None:
+    """``rl_zoo3.train.train()`` on ``argv`` with ``manager_class`` as its ExperimentManager.
+
+    ``train()`` takes no arguments: it parses ``sys.argv`` and builds the ``ExperimentManager``
+    that its module imported. Both are set for the call and restored after it.
+    """
+    import rl_zoo3.train
+
+    saved = rl_zoo3.train.ExperimentManager, sys.argv
+    rl_zoo3.train.ExperimentManager = manager_class  # type: ignore[misc,assignment]
+    sys.argv = list(argv)
+    try:
+        rl_zoo3.train.train()
+    finally:
+        rl_zoo3.train.ExperimentManager, sys.argv = saved  # type: ignore[misc]
+
+
+@contextmanager
+def continued_num_timesteps(model: Any) -> Iterator[None]:
+    """Within the block, ``model.learn(...)`` keeps the model's step count (``reset_num_timesteps=False``).
+
+    ``ExperimentManager.learn`` calls ``model.learn(self.n_timesteps, **kwargs)`` without
+    ``reset_num_timesteps``, so a resumed run would count its steps from 0 again. The method is set
+    on the class for the block: an instance attribute would be saved in checkpoints.
+    """
+    cls = type(model)
+    own, original = cls.__dict__.get("learn"), cls.learn
+
+    def learn(self_, *args, **kwargs):
+        return original(self_, *args, **{**kwargs, "reset_num_timesteps": False})
+
+    cls.learn = learn
+    try:
+        yield
+    finally:
+        if own is None:
+            del cls.learn
+        else:
+            cls.learn = own
+
+
+def run_enjoy(
+    argv: list[str],
+    fix_hyperparams: Callable[[dict[str, Any]], dict[str, Any]],
+    on_model_path: Callable[[str], None],
+    on_test_env: Callable[[Any], Any],
+) -> None:
+    """``rl_zoo3.enjoy.enjoy()`` on ``argv``, with three hooks into the module functions it calls.
+
+    - ``fix_hyperparams``: the saved hyperparameters, as ``get_saved_hyperparams`` returns them.
+    - ``on_model_path``: the model file that ``get_model_path`` found.
+    - ``on_test_env``: the env that ``create_test_env`` made; its return value is used instead.
+
+    ``enjoy()`` looks the three up in its module's globals at call time and parses ``sys.argv``.
+    All of them are restored after the call.
+    """
+    import rl_zoo3.enjoy as enjoy_module
+
+    names = ("get_saved_hyperparams", "get_model_path", "create_test_env")
+    saved = {name: getattr(enjoy_module, name) for name in names}
+    saved_argv = sys.argv
+
+    def get_saved_hyperparams(*args, **kwargs):
+        hyperparams, stats_path = saved["get_saved_hyperparams"](*args, **kwargs)
+        return fix_hyperparams(hyperparams), stats_path
+
+    def get_model_path(*args, **kwargs):
+        found = saved["get_model_path"](*args, **kwargs)
+        on_model_path(found[1])
+        return found
+
+    def create_test_env(*args, **kwargs):
+        return on_test_env(saved["create_test_env"](*args, **kwargs))
+
+    enjoy_module.get_saved_hyperparams = get_saved_hyperparams  # type: ignore[assignment]
+    enjoy_module.get_model_path = get_model_path  # type: ignore[assignment]
+    enjoy_module.create_test_env = create_test_env  # type: ignore[assignment]
+    sys.argv = list(argv)
+    try:
+        enjoy_module.enjoy()
+    finally:
+        for name, function in saved.items():
+            setattr(enjoy_module, name, function)
+        sys.argv = saved_argv
