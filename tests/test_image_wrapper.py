@@ -41,7 +41,25 @@ def make_vec_env():
 
 
 def test_gl_backend_available():
+    """The EGL context draws: a lit red box on an empty (black) background, seen from above."""
     assert check_gl_backend() == "egl"
+    model = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><light pos='0 0 2'/>"
+        "<geom type='box' size='0.1 0.1 0.1' rgba='1 0 0 1'/>"
+        "<camera name='top' pos='0 0 1'/></worldbody></mujoco>"
+    )
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    renderer = OffscreenRenderer(model, 32, 32, "top")
+    try:
+        image = renderer.render(data).astype(int)
+    finally:
+        renderer.close()
+    assert image.shape == (32, 32, 3)
+    centre, corner = image[16, 16], image[0, 0]
+    assert centre[0] > 100 and centre[0] > centre[1] + 50 and centre[0] > centre[2] + 50  # the box: red
+    assert corner.sum() < 30  # the background, not the box
+    assert check_gl_backend() == "egl"  # the context was freed: another one can be made
 
 
 @pytest.mark.parametrize("env_id", SCENE_IDS + FETCH_IDS)

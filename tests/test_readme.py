@@ -9,15 +9,19 @@ README = Path(__file__).resolve().parents[1] / "README.md"
 def test_readme_drop_in_example_runs():
     text = README.read_text()
     block = re.search(r"## Drop-in buffer for an existing SB3 script\n\n```python\n(.*?)```", text, re.S).group(1)
-    # Same code, a budget that fits a unit test.
-    code = block.replace("model.learn(20_000", "model.learn(1_200").replace(
-        'schedule="four_rooms"', "schedule=[dict(until=None, every=500, batches=10)]"
-    )
-    code = code.replace(
-        "learning_starts=1000,",
-        "learning_starts=300, policy_kwargs=dict(net_arch=[32, 32]), batch_size=64, buffer_size=10_000,",
-    )
-    assert code != block
+    # Same code, a budget that fits a unit test: each shortened text must be in the README once,
+    # so a README that changes fails here instead of running something else.
+    code = block
+    for old, new in (
+        ("model.learn(20_000", "model.learn(1_200"),
+        ('schedule="four_rooms"', "schedule=[dict(until=None, every=500, batches=10)]"),
+        (
+            "learning_starts=1000,",
+            "learning_starts=300, policy_kwargs=dict(net_arch=[32, 32]), batch_size=64, buffer_size=10_000,",
+        ),
+    ):
+        assert code.count(old) == 1, f"the README's drop-in example no longer has {old!r} once"
+        code = code.replace(old, new)
     namespace: dict = {}
     exec(compile(code, "README.md", "exec"), namespace)
     model = namespace["model"]
