@@ -1,4 +1,4 @@
-"""RL on Four Rooms: SAC + Skew-Fit (alpha = -1, exploration and relabelling goals from p_skewed)
+"""RL on Four Rooms: SAC + Skew-Fit (the bundled entry: alpha = -2, exploration and relabelling goals from p_skewed)
 against the same system with alpha = 0 and against SAC + plain HER on the env's own goals.
 
 Each run is ``sb3_skewfit train --env SkewFit/FourRooms-v0 --variant ...`` (the bundled zoo
@@ -39,7 +39,7 @@ class Args:
     seeds: list[int] = field(default_factory=lambda: [0, 1, 2])
     """one run per seed and method"""
     methods: list[str] = field(default_factory=lambda: list(METHODS))
-    """skewfit (alpha = -1), mle (alpha = 0), her (env goals, no VAE)"""
+    """skewfit (the bundled entry, alpha = -2), mle (alpha = 0), her (env goals, no VAE)"""
     jobs: int = 2
     """runs in parallel (one torch thread each)"""
     out: str = "benchmarks/results/four_rooms_rl"

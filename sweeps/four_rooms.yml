@@ -1,4 +1,4 @@
-# Four Rooms RL (the main job's setting, 30K steps): Skew-Fit (alpha = -1, goals from p_skewed),
+# Four Rooms RL (the main job's setting, 40K steps): Skew-Fit (alpha = -2, goals from p_skewed),
 # alpha = 0 (mle) and SAC + HER on the env's own uniform goals, 5 seeds.
 #   sb3_skewfit sweep sweeps/four_rooms.yml            # resumable: the same command finishes it
 #   sb3_skewfit sweep sweeps/four_rooms.yml --report   # table, CSV/JSON, curves in logs/sweeps/four_rooms/report

@@ -154,7 +154,7 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
     # The report: every evaluation, curves and the table of final metrics.
     paths = report(Sweep.from_file(str(path), out=str(out)))
     rows = json.loads(open(paths["json"]).read())
-    assert {(row["variant"], row["alpha"]) for row in rows} == {("default", -1.0), ("mle", 0.0)}
+    assert {(row["variant"], row["alpha"]) for row in rows} == {("default", -2.0), ("mle", 0.0)}
     assert {400, 600} <= {row["step"] for row in rows}
     assert {"success_rate", "final_distance"} <= {row["metric"] for row in rows}
     assert open(paths["csv"]).readline().strip().startswith("run_id,algo,env,variant,override,alpha,seed,step")

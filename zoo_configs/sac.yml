@@ -42,8 +42,11 @@ SkewFit/FourRooms-v0: &four_rooms
   gradient_steps: 1                # deviation: Table 2 uses 2 per env step
   replay_buffer_class: SkewFitReplayBuffer
   # C.3 / Alg. 2: 20% rollout goals, 30% future, 50% from the exploration goal distribution
-  # (p_skewed over the buffer); alpha = -1 (Skew-Fit, Table 3); N = 10 latents for log q (C.1).
-  replay_buffer_kwargs: &four_rooms_buffer {alpha: -1.0, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
+  # (p_skewed over the buffer); N = 10 latents for log q (C.1). Deviation: alpha = -2 instead of
+  # the -1 of the App. C.2 oracle (Table 3: -1 / -0.5 for the visual tasks). With -1 the far room,
+  # two doorways from the start, was reached late (5 seeds, 40K steps: success 0.774, cells
+  # visited 0.90); with -2: 0.832 and 0.95 (benchmarks/RESULTS.md).
+  replay_buffer_kwargs: &four_rooms_buffer {alpha: -2.0, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
