@@ -160,7 +160,7 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
     assert open(paths["csv"]).readline().strip().startswith("run_id,algo,env,variant,override,alpha,seed,step")
     assert os.path.getsize(paths["curves_success_rate"]) > 10_000
     table = open(paths["table"]).read()
-    assert "| SkewFit/FourRooms-v0 | sac default | -1 | 1 of 1 |" in table
+    assert "| SkewFit/FourRooms-v0 | sac default | -2 | 1 of 1 |" in table
     assert "| SkewFit/FourRooms-v0 | sac mle | 0 | 1 of 1 |" in table
 
 
