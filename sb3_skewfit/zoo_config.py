@@ -173,9 +173,9 @@ class ResolvedEntry:
         lines = [f"    {self.env_id!r}: {{"]
         for name, value in self.hyperparams.items():
             source = _python_value(name, value, self.key, self.source)
-            wrapped = pprint.pformat(value, width=96, sort_dicts=False)
             separator = " "
-            if not isinstance(value, str) and "\n" in wrapped:  # a long literal, on lines of its own
+            if not isinstance(value, str) and len(source) > 96:  # a long literal, on lines of its own
+                wrapped = pprint.pformat(value, width=96, sort_dicts=False)
                 separator, source = "\n            ", wrapped.replace("\n", "\n            ")
             lines.append(f"        {name!r}:{separator}{source},")
         lines.append("    },")
