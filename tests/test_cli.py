@@ -74,6 +74,23 @@ def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
         assert "alpha: -2.5" in config and "reward_scale" in config
 
 
+@pytest.mark.parametrize("variant", [None, "her-metric"])
+def test_state_reference_entries_train(variant, tmp_path):
+    # The tabletop scenes on their true state: Skew-Fit (MlpVAE over the achieved goals) and SAC + HER.
+    tiny = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:64"]
+    args = ["train", "--algo", "sac", "--env", "SkewFit/Pickup-v0", "-n", "200", "-f", "logs", "--eval-freq", "-1"]
+    args += ["--final-eval-episodes", "2", "--verbose", "0"]
+    args += FAST if variant is None else ["--variant", variant, *tiny]
+    result = run(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = tmp_path / "logs" / "sac" / "SkewFit-Pickup-v0_1"
+    assert (run_dir / "vae.pt").is_file() == (variant is None)
+    assert ("reward_type: metric" in (run_dir / "SkewFit-Pickup-v0" / "config.yml").read_text()) == (variant is not None)
+    final = json.loads((run_dir / "final_evaluation.json").read_text())
+    assert final["n_episodes"] == 2 and len(final["final_object_distance_values"]) == 2
+    assert 0.0 <= final["final_object_distance"] < 0.3
+
+
 def test_bundled_configs_are_installed():
     for algo in ("sac", "td3"):
         path = os.path.join(config_dir(), f"{algo}.yml")

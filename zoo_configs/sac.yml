@@ -252,6 +252,93 @@ SkewFit/VisualPickup-v0#rig-cpu:
         source: prior              # Alg. 2 l. 5
 
 # ---------------------------------------------------------------------------------------------
+# State tasks: the App. D scenes on their true state vectors (hand and object coordinates), as
+# references for the visual tasks. The paper reports these tasks from pixels only; the 2019 code
+# also ran its door from the state ("door-env-from-state" sweeps). The env id entries are Skew-Fit
+# on the state (MlpVAE over the achieved goals, exploration goals from p_skewed, as Four Rooms);
+# #her is plain SAC + HER on the env's own goals (App. D goal boxes).
+SkewFit/Door-v0: &door_state
+  n_timesteps: 30000               # not in the paper: what one CPU core trains in about 15 min
+  # Reward: the env's default, minus the distance of the whole state vector (hand and object), the
+  # state analogue of RIG's latent distance and of the 2019 door's "angle_diff_and_hand_distance".
+  # Minus the task metric alone (#her-metric) reached the same final metric (benchmarks/RESULTS.md).
+  policy: MultiInputPolicy
+  # Deviation: [256, 256] instead of Table 2's [400, 300]; inputs mapped from the goal boxes onto
+  # [-1, 1] (the hand box is centimetres wide; fixed bounds, not in the paper).
+  policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
+  learning_rate: !!float 1e-3      # the 2019 code's SAC learning rate
+  gamma: 0.99                      # Table 2
+  batch_size: 256                  # deviation: Table 2's 1024 is for the visual tasks; 256 keeps CPU runs short
+  buffer_size: 100000              # Table 2
+  learning_starts: 1000            # deviation: C.3 delays 10K steps for the visual tasks; a state learner needs less
+  train_freq: 1
+  gradient_steps: 1                # deviation: Table 2 uses 2 per env step
+  monitor_kwargs: "dict(info_keywords=('is_success', 'angle_difference'))"
+  replay_buffer_class: SkewFitReplayBuffer
+  # Table 3 (door): alpha = -1/2, goals from p_skewed; C.3: 20/30/50 relabelling; N = 10 (C.1).
+  replay_buffer_kwargs: &state_buffer {alpha: -0.5, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
+  vec_env_wrapper:
+    - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
+        source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
+  callback:
+    - sb3_skewfit.callbacks.VAETrainingCallback: &state_vae
+        # As Four Rooms (C.2 batches of 256 every 1000 steps; 1000 MLE batches, then 250 skewed,
+        # half uniform and half p_skewed).
+        schedule:
+          - {until: 1000, every: 1000, batches: 1000, skew: false}
+          - {until: null, every: 1000, batches: 250, skew: true}
+        batch_size: 256
+        model_class: mlp
+        vae_kwargs:                # C.2: [400, 300] ReLU encoder/decoder, latent 8; inputs scaled from the goal box
+          latent_dim: 8
+          hidden_sizes: [400, 300]
+          decoder_std: 0.1         # not in the paper: std in coordinates scaled to [-1, 1]
+          beta: 1.0                # not in the paper for state tasks: a plain VAE
+
+SkewFit/Door-v0#her: &door_state_her
+  <<: *door_state
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: &state_her_buffer {n_sampled_goal: 4, goal_selection_strategy: 'future'}
+  vec_env_wrapper: null
+  callback: null
+
+SkewFit/Door-v0#her-metric:
+  <<: *door_state_her
+  env_kwargs: {reward_type: metric}   # minus the angle difference only (the 2019 code's "angle_difference")
+
+SkewFit/Pusher-v0: &pusher_state
+  <<: *door_state
+  monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0}   # Table 3 (pusher): alpha = -1
+
+SkewFit/Pusher-v0#her: &pusher_state_her
+  <<: *pusher_state
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: *state_her_buffer
+  vec_env_wrapper: null
+  callback: null
+
+SkewFit/Pusher-v0#her-metric:
+  <<: *pusher_state_her
+  env_kwargs: {reward_type: metric}   # minus the puck distance only (the 2019 code's "puck_distance")
+
+SkewFit/Pickup-v0: &pickup_state
+  <<: *door_state
+  monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0}   # Table 3 (pickup): alpha = -1
+
+SkewFit/Pickup-v0#her: &pickup_state_her
+  <<: *pickup_state
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: *state_her_buffer
+  vec_env_wrapper: null
+  callback: null
+
+SkewFit/Pickup-v0#her-metric:
+  <<: *pickup_state_her
+  env_kwargs: {reward_type: metric}   # minus the object distance only
+
+# ---------------------------------------------------------------------------------------------
 # Ant (App. D, Table 4): state-based, goals are torso (x, y) positions; the VAE models the 2D
 # achieved goals (MlpVAE) and exploration goals come from p_skewed over the buffer.
 SkewFit/AntGoal-v0: &ant
