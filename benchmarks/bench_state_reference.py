@@ -1,78 +1,148 @@
-"""State-based reference for the pixel runs: SAC + HER on the true state of a tabletop scene.
+"""Look at the trained state-reference agents: the frames of their evaluation episodes.
 
-The policy sees the true state vector (hand position, door angle / puck / object) and the env's own
-goals, with HER relabelling; batch 128 and one gradient step per env step as the ``#cpu`` pixel
-profiles. It tells whether a budget is enough to learn the task at all, before the VAE enters.
-Every ``--eval-freq`` steps: the deterministic policy on ``--eval-episodes`` episodes started
-from seeded resets (closed door / initial puck), final metric and final hand distance.
+The state references (``sweeps/state_references.yml``) train SAC + HER and Skew-Fit on the true
+state of the tabletop scenes. This script loads the final model of chosen runs of that sweep and
+plays ``--episodes`` evaluation episodes of each on the env's own goals (seeded resets, the
+deterministic policy), then draws one row per run: for each episode the first frame and the last,
+with the goal markers (green: the hand goal, yellow: the object goal) and the final task metric. It
+also prints the mean final metric of these episodes, a check that the picture is the agent the
+sweep's numbers describe.
 
-Usage: python benchmarks/bench_state_reference.py [--env SkewFit/Door-v0] [--steps 15000] [--seed 0]
+With ``--steps-to-target`` it reads the sweep's report (``<sweep>/report/evaluations.json``, from
+``sb3_skewfit sweep ... --report``) instead and prints, per run, the task metric of every
+evaluation and the first evaluation step from which the metric stays at or below the target
+(door 0.05 rad, pusher 0.04 m, pickup 0.01 m).
+
+Usage: python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references \\
+    --runs sac_SkewFit-Door-v0_her_default_seed0 sac_SkewFit-Pusher-v0_her_default_seed0 \\
+    --episodes 4 --out docs/state_references.png
+       python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references --steps-to-target
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
-import time
+import glob
+import os
 
 import numpy as np
-import torch as th
 
 METRIC = {"SkewFit/Door-v0": "angle_difference", "SkewFit/Pusher-v0": "puck_distance", "SkewFit/Pickup-v0": "object_distance"}
+UNIT = {"angle_difference": "rad", "puck_distance": "m", "object_distance": "m"}
+TARGET = {"angle_difference": 0.05, "puck_distance": 0.04, "object_distance": 0.01}
 
 
-def main(argv: list[str] | None = None) -> None:
+def steps_to_target(sweep: str) -> None:
+    """Print each run's metric curve and the first step from which it stays at or below the target."""
+    import json
+
+    path = os.path.join(sweep, "report", "evaluations.json")
+    if not os.path.isfile(path):
+        raise SystemExit(f"no {path}: run `sb3_skewfit sweep SWEEP.yml --out {sweep} --report` first")
+    with open(path) as f:
+        rows = json.load(f)
+    curves: dict[str, dict[int, float]] = {}
+    metrics: dict[str, str] = {}
+    for row in rows:
+        if row["env"] in METRIC and row["metric"] == f"final_{METRIC[row['env']]}":
+            curves.setdefault(row["run_id"], {})[int(row["step"])] = float(row["value"])
+            metrics[row["run_id"]] = METRIC[row["env"]]
+    steps = sorted({s for c in curves.values() for s in c})
+    print("| run | " + " | ".join(f"{s:,}" for s in steps) + " | at or below the target from |")
+    print("|---|" + "---:|" * len(steps) + "---:|")
+    for run_id in sorted(curves):
+        curve, target = curves[run_id], TARGET[metrics[run_id]]
+        held = None
+        for s in sorted(curve, reverse=True):
+            if curve[s] > target:
+                break
+            held = s
+        cells = " | ".join(f"{curve[s]:.3f}" if s in curve else "-" for s in steps)
+        print(f"| {run_id} | {cells} | {f'{held:,}' if held is not None else 'not reached'} |")
+
+
+def env_of(run_id: str) -> str:
+    """The env id of a sweep run id (``sac_SkewFit-Door-v0_her_default_seed0``)."""
+    for env_id in METRIC:
+        if f"_{env_id.replace('/', '-')}_" in run_id:
+            return env_id
+    raise SystemExit(f"run {run_id!r} is not a state-reference run: its id names none of {sorted(METRIC)}")
+
+
+def play(model_path: str, env_id: str, episodes: int, size: int) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
+    """First frames, last frames and final metrics of ``episodes`` seeded evaluation episodes."""
     import gymnasium as gym
-    from stable_baselines3 import SAC, HerReplayBuffer
+    from stable_baselines3 import SAC
 
     import sb3_skewfit.envs  # noqa: F401
 
+    env = gym.make(env_id, render_mode="rgb_array", render_size=(size, size))
+    # Only the policy acts here: load it without the run's (HER / Skew-Fit) replay buffer.
+    no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
+    model = SAC.load(model_path, device="cpu", custom_objects=no_buffer)
+    firsts, lasts, finals = [], [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=10_000 + i)
+        firsts.append(env.render())
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
+            done = terminated or truncated
+        lasts.append(env.render())
+        finals.append(float(info[METRIC[env_id]]))
+    env.close()
+    return firsts, lasts, finals
+
+
+def main(argv: list[str] | None = None) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--env", default="SkewFit/Door-v0", choices=sorted(METRIC))
-    parser.add_argument("--steps", type=int, default=15000)
-    parser.add_argument("--eval-freq", type=int, default=2500)
-    parser.add_argument("--eval-episodes", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--sweep", default="logs/sweeps/state_references", help="the sweep folder")
+    parser.add_argument("--runs", nargs="+", default=[], help="run ids of the sweep (folders under <sweep>/runs)")
+    parser.add_argument("--steps-to-target", action="store_true", help="print the curves and steps to the targets, draw nothing")
+    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--size", type=int, default=160, help="frame width and height in pixels")
+    parser.add_argument("--out", default="docs/state_references.png")
     args = parser.parse_args(argv)
-    th.set_num_threads(1)
-    metric = METRIC[args.env]
-    model = SAC(
-        "MultiInputPolicy",
-        gym.make(args.env),
-        replay_buffer_class=HerReplayBuffer,
-        replay_buffer_kwargs=dict(n_sampled_goal=4, goal_selection_strategy="future"),
-        batch_size=128,
-        learning_starts=1000,
-        learning_rate=1e-3,
-        tau=0.005,
-        policy_kwargs=dict(net_arch=[256, 256]),
-        seed=args.seed,
-        verbose=0,
-    )
-    eval_env = gym.make(args.env)
-    horizon = eval_env.spec.max_episode_steps
+    if args.steps_to_target:
+        steps_to_target(args.sweep)
+        return
+    if not args.runs:
+        raise SystemExit("name the runs to draw with --runs RUN_ID ... (folders under <sweep>/runs)")
+    if args.episodes < 1:
+        raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
 
-    def evaluate() -> tuple[float, float]:
-        finals, hands = [], []
-        for i in range(args.eval_episodes):
-            obs, _ = eval_env.reset(seed=10_000 + i)
-            for _ in range(horizon):
-                obs, _, _, _, info = eval_env.step(model.predict(obs, deterministic=True)[0])
-            finals.append(info[metric])
-            hands.append(info["hand_distance"])
-        return float(np.mean(finals)), float(np.mean(hands))
+    rows = []
+    for run_id in args.runs:
+        env_id = env_of(run_id)
+        name = env_id.replace("/", "-")
+        models = sorted(glob.glob(os.path.join(args.sweep, "runs", run_id, "logs", "*", f"{name}_*", f"{name}.zip")))
+        if not models:
+            raise SystemExit(f"no final model of run {run_id!r} under {args.sweep}/runs: has the run finished?")
+        firsts, lasts, finals = play(models[-1], env_id, args.episodes, args.size)
+        metric = METRIC[env_id]
+        print(f"{run_id}: final {metric} over {args.episodes} episodes: mean {np.mean(finals):.4f} {UNIT[metric]}")
+        rows.append((run_id, metric, firsts, lasts, finals))
 
-    print(f"# State reference: SAC + HER on {args.env}, seed {args.seed}\n")
-    print(f"Command: `python benchmarks/bench_state_reference.py {' '.join(argv if argv is not None else sys.argv[1:])}`\n")
-    print(f"| steps | final {metric} | final hand distance | wall s |\n|---|---:|---:|---:|")
-    start = time.perf_counter()
-    done = 0
-    while done < args.steps:
-        chunk = min(args.eval_freq, args.steps - done)
-        model.learn(chunk, reset_num_timesteps=False)
-        done += chunk
-        final, hand = evaluate()
-        print(f"| {done:,} | {final:.3f} | {hand:.3f} | {time.perf_counter() - start:.0f} |", flush=True)
+    fig, axes = plt.subplots(len(rows), 2 * args.episodes, figsize=(2 * args.episodes * 1.6, len(rows) * 1.9), squeeze=False)
+    for r, (run_id, metric, firsts, lasts, finals) in enumerate(rows):
+        for e in range(args.episodes):
+            for k, (frame, title) in enumerate(((firsts[e], "start"), (lasts[e], f"end: {finals[e]:.3f} {UNIT[metric]}"))):
+                ax = axes[r, 2 * e + k]
+                ax.imshow(frame)
+                ax.set_xticks([])
+                ax.set_yticks([])
+                ax.set_title(title, fontsize=7)
+        axes[r, 0].set_ylabel(run_id.replace("sac_SkewFit-", "").replace("_default", ""), fontsize=7)
+    fig.suptitle("State references: first and last frame of evaluation episodes (green: hand goal, yellow: object goal)", fontsize=9)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
+    fig.savefig(args.out, dpi=110)
+    print(f"wrote {args.out}")
 
 
 if __name__ == "__main__":
