@@ -103,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sweep", default="logs/sweeps/state_references", help="the sweep folder")
     parser.add_argument("--runs", nargs="+", default=[], help="run ids of the sweep (folders under <sweep>/runs)")
-    parser.add_argument("--steps-to-target", action="store_true", help="print the curves and steps to the targets, draw nothing")
+    parser.add_argument("--steps-to-target", action="store_true", help="print the curves and the steps to the targets")
     parser.add_argument("--episodes", type=int, default=4)
     parser.add_argument("--size", type=int, default=160, help="frame width and height in pixels")
     parser.add_argument("--out", default="docs/state_references.png")
@@ -138,7 +138,8 @@ def main(argv: list[str] | None = None) -> None:
                 ax.set_yticks([])
                 ax.set_title(title, fontsize=7)
         axes[r, 0].set_ylabel(run_id.replace("sac_SkewFit-", "").replace("_default", ""), fontsize=7)
-    fig.suptitle("State references: first and last frame of evaluation episodes (green: hand goal, yellow: object goal)", fontsize=9)
+    title = "State references: first and last frame of evaluation episodes (green: hand goal, yellow: object goal)"
+    fig.suptitle(title, fontsize=9)
     fig.tight_layout()
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     fig.savefig(args.out, dpi=110)
