@@ -137,7 +137,9 @@ def main(argv: list[str] | None = None) -> None:
                 ax.set_xticks([])
                 ax.set_yticks([])
                 ax.set_title(title, fontsize=7)
-        axes[r, 0].set_ylabel(run_id.replace("sac_SkewFit-", "").replace("_default", ""), fontsize=7)
+        axes[r, 0].set_ylabel(
+            run_id.replace("sac_SkewFit-", "").replace("_default_default", "_skewfit").replace("_default", ""), fontsize=7
+        )
     title = "State references: first and last frame of evaluation episodes (green: hand goal, yellow: object goal)"
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
