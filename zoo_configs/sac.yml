@@ -258,7 +258,7 @@ SkewFit/VisualPickup-v0#rig-cpu:
 # on the state (MlpVAE over the achieved goals, exploration goals from p_skewed, as Four Rooms);
 # #her is plain SAC + HER on the env's own goals (App. D goal boxes).
 SkewFit/Door-v0: &door_state
-  n_timesteps: 30000               # not in the paper: what one CPU core trains in about 15 min
+  n_timesteps: 30000               # not in the paper: about 10 min on one CPU core
   # Reward: the env's default, minus the distance of the whole state vector (hand and object), the
   # state analogue of RIG's latent distance and of the 2019 door's "angle_diff_and_hand_distance".
   # Minus the task metric alone (#her-metric) reached the same final metric (benchmarks/RESULTS.md).
@@ -283,7 +283,7 @@ SkewFit/Door-v0: &door_state
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Alg. 2 l. 6: exploration goals s_g ~ p_skewed
   callback:
-    - sb3_skewfit.callbacks.VAETrainingCallback: &state_vae
+    - sb3_skewfit.callbacks.VAETrainingCallback:
         # As Four Rooms (C.2 batches of 256 every 1000 steps; 1000 MLE batches, then 250 skewed,
         # half uniform and half p_skewed).
         schedule:
