@@ -265,8 +265,8 @@ SkewFit/Door-v0: &door_state
   policy: MultiInputPolicy
   # Deviation: [256, 256] instead of Table 2's [400, 300]; inputs mapped from the goal boxes onto
   # [-1, 1] (fixed bounds, not in the paper): the hand box is centimetres wide. With it SAC + HER
-  # meets the door / pusher / pickup targets from 15K steps (3 seeds); with raw coordinates it had
-  # the door at 0.08-0.15 rad after 22.5K (seed 0; benchmarks/RESULTS.md, "State references").
+  # meets the door / pusher / pickup targets from 15K steps (3 seeds); with raw coordinates it ended
+  # at door 0.078 rad, pusher 0.047 m after 30K (seed 0; benchmarks/RESULTS.md, "State references").
   policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
   learning_rate: !!float 1e-3      # the 2019 code's SAC learning rate
   gamma: 0.99                      # Table 2
