@@ -22,14 +22,26 @@ Usage: python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_refe
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 
 import numpy as np
 
-METRIC = {"SkewFit/Door-v0": "angle_difference", "SkewFit/Pusher-v0": "puck_distance", "SkewFit/Pickup-v0": "object_distance"}
 UNIT = {"angle_difference": "rad", "puck_distance": "m", "object_distance": "m"}
 TARGET = {"angle_difference": 0.05, "puck_distance": 0.04, "object_distance": 0.01}
+
+
+def metric_of(env_id: str) -> str | None:
+    """The task metric of a tabletop env id (its class's ``metric_name``), None for other envs."""
+    import gymnasium as gym
+    from gymnasium.envs.registration import load_env_creator
+
+    import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit.envs.tabletop.base import TabletopGoalEnv
+
+    entry_point = gym.spec(env_id).entry_point
+    creator = load_env_creator(entry_point) if isinstance(entry_point, str) else entry_point
+    is_scene = isinstance(creator, type) and issubclass(creator, TabletopGoalEnv)
+    return creator.metric_name if is_scene else None
 
 
 def steps_to_target(sweep: str) -> None:
@@ -41,12 +53,14 @@ def steps_to_target(sweep: str) -> None:
         raise SystemExit(f"no {path}: run `sb3_skewfit sweep SWEEP.yml --out {sweep} --report` first")
     with open(path) as f:
         rows = json.load(f)
+    env_metric = {env_id: metric_of(env_id) for env_id in {row["env"] for row in rows}}
     curves: dict[str, dict[int, float]] = {}
     metrics: dict[str, str] = {}
     for row in rows:
-        if row["env"] in METRIC and row["metric"] == f"final_{METRIC[row['env']]}":
+        metric = env_metric[row["env"]]
+        if metric in TARGET and row["metric"] == f"final_{metric}":
             curves.setdefault(row["run_id"], {})[int(row["step"])] = float(row["value"])
-            metrics[row["run_id"]] = METRIC[row["env"]]
+            metrics[row["run_id"]] = metric
     steps = sorted({s for c in curves.values() for s in c})
     print("| run | " + " | ".join(f"{s:,}" for s in steps) + " | at or below the target from |")
     print("|---|" + "---:|" * len(steps) + "---:|")
@@ -61,15 +75,9 @@ def steps_to_target(sweep: str) -> None:
         print(f"| {run_id} | {cells} | {f'{held:,}' if held is not None else 'not reached'} |")
 
 
-def env_of(run_id: str) -> str:
-    """The env id of a sweep run id (``sac_SkewFit-Door-v0_her_default_seed0``)."""
-    for env_id in METRIC:
-        if f"_{env_id.replace('/', '-')}_" in run_id:
-            return env_id
-    raise SystemExit(f"run {run_id!r} is not a state-reference run: its id names none of {sorted(METRIC)}")
-
-
-def play(model_path: str, env_id: str, episodes: int, size: int) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
+def play(
+    model_path: str, env_id: str, metric: str, episodes: int, size: int
+) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """First frames, last frames and final metrics of ``episodes`` seeded evaluation episodes."""
     import gymnasium as gym
     from stable_baselines3 import SAC
@@ -89,7 +97,7 @@ def play(model_path: str, env_id: str, episodes: int, size: int) -> tuple[list[n
             obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
             done = terminated or truncated
         lasts.append(env.render())
-        finals.append(float(info[METRIC[env_id]]))
+        finals.append(float(info[metric]))
     env.close()
     return firsts, lasts, finals
 
@@ -116,15 +124,21 @@ def main(argv: list[str] | None = None) -> None:
     if args.episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
 
+    from sb3_skewfit.sweep.runs import experiment_folders, read_result
+
     rows = []
     for run_id in args.runs:
-        env_id = env_of(run_id)
-        name = env_id.replace("/", "-")
-        models = sorted(glob.glob(os.path.join(args.sweep, "runs", run_id, "logs", "*", f"{name}_*", f"{name}.zip")))
-        if not models:
-            raise SystemExit(f"no final model of run {run_id!r} under {args.sweep}/runs: has the run finished?")
-        firsts, lasts, finals = play(models[-1], env_id, args.episodes, args.size)
-        metric = METRIC[env_id]
+        run_dir = os.path.join(args.sweep, "runs", run_id)
+        result = read_result(run_dir)
+        if result is None:
+            raise SystemExit(f"run {run_id!r} has not finished under {args.sweep}/runs (no result of the sweep)")
+        spec = result["spec"]
+        metric = metric_of(spec["env"])
+        if metric is None:
+            raise SystemExit(f"run {run_id!r} is on {spec['env']}, not a tabletop scene with a task metric")
+        name = spec["env"].replace("/", "-")
+        model = os.path.join(experiment_folders(run_dir, spec["algo"])[-1], f"{name}.zip")
+        firsts, lasts, finals = play(model, spec["env"], metric, args.episodes, args.size)
         print(f"{run_id}: final {metric} over {args.episodes} episodes: mean {np.mean(finals):.4f} {UNIT[metric]}")
         rows.append((run_id, metric, firsts, lasts, finals))
 

@@ -10,11 +10,9 @@ from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 from sb3_skewfit.zoo_config import CLIError, config_dir, load_config
 
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
+TINY_SAC = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:64"]
 FAST = [
-    "-params",
-    "policy_kwargs:dict(net_arch=[32,32])",
-    "learning_starts:100",
-    "batch_size:64",
+    *TINY_SAC,
     "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=5)], "
     "vae_kwargs=dict(hidden_sizes=[32, 32]), entropy_samples=200)}]",
 ]
@@ -77,10 +75,9 @@ def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
 @pytest.mark.parametrize("variant", [None, "her-metric"])
 def test_state_reference_entries_train(variant, tmp_path):
     # The tabletop scenes on their true state: Skew-Fit (MlpVAE over the achieved goals) and SAC + HER.
-    tiny = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:64"]
     args = ["train", "--algo", "sac", "--env", "SkewFit/Pickup-v0", "-n", "200", "-f", "logs", "--eval-freq", "-1"]
     args += ["--final-eval-episodes", "2", "--verbose", "0"]
-    args += FAST if variant is None else ["--variant", variant, *tiny]
+    args += FAST if variant is None else ["--variant", variant, *TINY_SAC]
     result = run(args, tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     run_dir = tmp_path / "logs" / "sac" / "SkewFit-Pickup-v0_1"
