@@ -311,7 +311,12 @@ SkewFit/Door-v0#her-metric:
 SkewFit/Pusher-v0: &pusher_state
   <<: *door_state
   monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
-  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0}   # Table 3 (pusher): alpha = -1
+  # Table 3 (pusher): alpha = -1. Deviation (the paper has no clipping): p_skewed truncated so no
+  # state gets more than 10x its uniform share. Untruncated, it sat on one state at the end of
+  # training (ESS 1 of 29K states: a log q outlier 56 nats below the rest), so every exploration
+  # goal and half of the relabelling were that state; truncated, ESS 0.42 and the final puck
+  # distance 0.050 against 0.060 m (seed 0; benchmarks/RESULTS.md, "p_skewed on the state tasks").
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
 SkewFit/Pusher-v0#her: &pusher_state_her
   <<: *pusher_state
@@ -327,7 +332,9 @@ SkewFit/Pusher-v0#her-metric:
 SkewFit/Pickup-v0: &pickup_state
   <<: *door_state
   monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
-  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0}   # Table 3 (pickup): alpha = -1
+  # Table 3 (pickup): alpha = -1; truncated as the pusher's (untruncated: ESS 2 of 29K states at
+  # the end; final object distance 0.013 against 0.021 m truncated / not, seed 0).
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
 SkewFit/Pickup-v0#her: &pickup_state_her
   <<: *pickup_state
