@@ -236,14 +236,19 @@ def cmd_record_video(argv: list[str]) -> None:
     parser.add_argument("--fps", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--env-kwargs", type=str, nargs="+", default=None, help="env keyword arguments key:value")
+    parser.add_argument(
+        "--last-frames", default=None, help="also write a PNG of each episode's last frame beside its goal, with its metric"
+    )
     args = parser.parse_args(argv)
     check_algo(args.algo)
     check_env_id(args.env)
+    if args.last_frames is not None and not args.last_frames.lower().endswith(".png"):
+        raise CLIError(f"--last-frames must name a .png file, got {args.last_frames!r}")
     import numpy as np
     from rl_zoo3.utils import EnvironmentName, get_model_path
 
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
-    from sb3_skewfit.video import record_video
+    from sb3_skewfit.video import record_video, save_last_frames
 
     env_kwargs: dict[str, Any] = parse_store_dict(args.env_kwargs) or {}
     try:
@@ -282,6 +287,13 @@ def cmd_record_video(argv: list[str]) -> None:
     print(f"wrote {result['n_frames']} frames of {len(result['episodes'])} episodes to {result['path']} ({result['kind']})")
     if metrics:
         print(f"final metrics (mean over episodes): {metrics}")
+    if args.last_frames is not None:
+        metric = next((k for k in result["episodes"][0] if k.endswith(("_difference", "_distance"))), None)
+        titles = [
+            f"episode {i + 1}" + (f": {metric} {e[metric]:.3f}" if metric else "") for i, e in enumerate(result["episodes"])
+        ]
+        save_last_frames(result["last_frames"], titles, args.last_frames)
+        print(f"wrote the last frames of {len(titles)} episodes (observation | goal) to {args.last_frames}")
 
 
 def cmd_oracle(argv: list[str]) -> None:

@@ -104,7 +104,8 @@ def record_video(
     :param fps: frames per second
     :param seed: seed of the env
     :param vae_path: the VAE checkpoint; None finds the one saved with the model
-    :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}]}``
+    :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}],
+        "last_frames": [the last frame of each episode, observation beside goal]}``
     """
     from rl_zoo3 import ALGOS
     from stable_baselines3.common.env_util import make_vec_env
@@ -129,6 +130,7 @@ def record_video(
     # The policy only: a small buffer instead of the training one (its frames are not needed).
     model = ALGOS[algo].load(model_path, env=env, device="cpu", custom_objects={"buffer_size": 1000, "learning_starts": 0})
     episodes: list[dict[str, Any]] = []
+    last_frames: list[np.ndarray] = []
     obs = env.reset()
     length = 0
     with FrameWriter(out_path, fps=fps) as writer:
@@ -140,11 +142,51 @@ def record_video(
             length += 1
             if dones[0]:
                 frames = infos[0]["frames"]
-                writer.write(side_by_side(frames["next"], frames["goal"], scale))  # the episode's last state
+                last_frames.append(side_by_side(frames["next"], frames["goal"], scale))  # the episode's last state
+                writer.write(last_frames[-1])
                 # The env's final true-state metrics (e.g. angle_difference, App. D).
                 metrics = {k: float(v) for k, v in infos[0].items() if isinstance(v, (float, np.floating))}
                 episodes.append({"length": length, **metrics})
                 length = 0
-        result = {"path": writer.path, "kind": writer.kind, "n_frames": writer.n_frames, "episodes": episodes}
+        result = {
+            "path": writer.path,
+            "kind": writer.kind,
+            "n_frames": writer.n_frames,
+            "episodes": episodes,
+            "last_frames": last_frames,
+        }
     env.close()
     return result
+
+
+def save_last_frames(frames: list[np.ndarray], titles: list[str], path: str, columns: int = 5) -> None:
+    """A PNG of episodes' last frames (observation beside goal, as :func:`record_video` returns them),
+    ``columns`` per row, each titled (e.g. with the episode's final metric).
+
+    :param frames: HWC uint8 frames
+    :param titles: one title per frame
+    :param path: the PNG to write
+    :param columns: frames per row
+    """
+    if not frames or len(frames) != len(titles):
+        raise ValueError(f"save_last_frames needs one title per frame, got {len(frames)} frames and {len(titles)} titles")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cols = max(1, min(int(columns), len(frames)))
+    rows = -(-len(frames) // cols)
+    h, w = frames[0].shape[:2]
+    # About one screen pixel per frame pixel at 100 dpi, with room for the titles.
+    fig, axes = plt.subplots(rows, cols, figsize=(cols * w / 100 * 1.05, rows * (h / 100 + 0.3)), squeeze=False)
+    panels = list(axes.flat)
+    for ax in panels:
+        ax.axis("off")
+    for ax, frame, title in zip(panels[: len(frames)], frames, titles, strict=True):
+        ax.imshow(frame)
+        ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -48,6 +48,17 @@ def test_record_video_of_a_trained_run(tmp_path):
     ok, frame = capture.read()
     capture.release()
     assert ok and frame.shape == (48 * 3, (48 + 2 + 48) * 3, 3)
+    # The last frames of the episodes as one titled PNG.
+    sheet = tmp_path / "last.png"
+    result = run_cli(
+        ["record-video", "--env", ENV_ID, "-f", "logs", "-n", "3", "-o", str(out), "--last-frames", str(sheet)], tmp_path
+    )
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert f"wrote the last frames of 3 episodes (observation | goal) to {sheet}" in result.stdout
+    image = cv2.imread(str(sheet))
+    assert image is not None and image.shape[0] > 48 and image.shape[1] > 3 * 98
+    result = run_cli(["record-video", "--env", ENV_ID, "-f", "logs", "--last-frames", "last.jpg"], tmp_path)
+    assert result.returncode == 2 and "--last-frames must name a .png file" in result.stderr
     # Default output: the run folder's videos/.
     result = run_cli(["record-video", "--env", ENV_ID, "-f", "logs", "-n", "1"], tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
