@@ -1,0 +1,192 @@
+"""App. B.3 / Fig. 12 after RL: the goals a trained RIG or RIG + Skew-Fit run proposes, and the
+true states behind them.
+
+For each sweep run on a visual task (finished, or at its newest checkpoint, marked partial), the
+script loads the run's VAE and replay buffer and draws ``--goals`` exploration goals the way the
+run draws them, by its ``LatentGoalVecEnv`` source:
+
+- ``skewed``: stored frames drawn from p_skewed (Alg. 2 l. 6: RIG + Skew-Fit on door and pickup);
+- ``prior``: latents from the buffer's prior (N(0, I), or the fitted Gaussian), decoded (RIG, and
+  RIG + Skew-Fit on the pusher, whose VAE is trained on p_skewed).
+
+As references it draws stored frames uniformly (the states the run visited). The true state
+behind each goal frame is that of its nearest frame (pixel L2) among ``--reference`` goal images
+of the env rendered from known states, uniform over the goal box (``generate_goal_set``). Reported
+per run: the std of the task object's coordinates behind the goals (door angle; puck / object
+position), their normalised histogram entropy over the goal box (1 = uniform; 20 bins per
+coordinate), and for the door the fraction of goals showing an open door (> 0.05 rad). One PNG row
+per run shows proposed goals.
+
+Usage: python benchmarks/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
+    --runs sac_SkewFit-VisualDoor-v0_rig_default_seed0 sac_SkewFit-VisualDoor-v0_default_default_seed0 \\
+    --out-png docs/visual_door_goal_proposals.png
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import os
+import re
+import sys
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _report import add_output_args, command_line, emit
+
+#: State coordinates of the task object (App. D): door angle; puck x, y; object y, z.
+OBJECT_DIMS = {"SkewFit/VisualDoor-v0": [3], "SkewFit/VisualPusher-v0": [2, 3], "SkewFit/VisualPickup-v0": [2, 3]}
+OPEN_ANGLE = 0.05  # rad: a door frame shows an open door above this
+
+
+def run_files(run_dir: str) -> tuple[dict, str, str, str, bool]:
+    """(spec, VAE checkpoint, replay buffer, exploration-goal source, partial) of a sweep run."""
+    import yaml
+
+    from sb3_skewfit.sweep.runs import experiment_folders, newest_checkpoint, read_result
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
+
+    result = read_result(run_dir)
+    if result is not None:
+        spec, folder = result["spec"], experiment_folders(run_dir, result["spec"]["algo"])[-1]
+        model, buffer, partial = os.path.join(folder, spec["env"].replace("/", "-") + ".zip"), "replay_buffer.pkl", False
+    else:
+        attempts = os.path.join(run_dir, "attempts.jsonl")
+        if not os.path.isfile(attempts):
+            raise SystemExit(f"{run_dir} is not a sweep run folder (no attempts.jsonl)")
+        algo = os.path.basename(run_dir).split("_", 1)[0]
+        checkpoint = newest_checkpoint(run_dir, algo)
+        if checkpoint is None:
+            raise SystemExit(f"{run_dir} has no complete checkpoint yet: let the sweep run further")
+        model, steps = checkpoint
+        folder, buffer, partial = os.path.dirname(model), f"rl_model_replay_buffer_{steps}_steps.pkl", True
+        spec = {"env": re.sub(r"_\d+$", "", os.path.basename(folder)).replace("-", "/", 1), "algo": algo}
+    configs = glob.glob(os.path.join(folder, "*", "config.yml"))
+    if not configs:
+        raise SystemExit(f"no config.yml under {folder}: not an rl_zoo3 run folder")
+    with open(configs[0]) as f:
+        hyperparams = dict(yaml.load(f, Loader=yaml.UnsafeLoader))
+    wrappers = hyperparams.get("vec_env_wrapper") or []
+    sources = [
+        w[k].get("source", "skewed") for w in wrappers if isinstance(w, dict) for k in w if k.endswith("LatentGoalVecEnv")
+    ]
+    if not sources:
+        raise SystemExit(f"{run_dir} has no LatentGoalVecEnv in its config: pick a run on a visual task")
+    return spec, find_vae_checkpoint(model), os.path.join(folder, buffer), sources[0], partial
+
+
+def proposed_goals(vae, buffer, source: str, n: int) -> np.ndarray:
+    """``n`` exploration-goal frames drawn as the run draws them."""
+    import torch as th
+
+    if source == "skewed":
+        drawn = buffer.sample_goal_states(n)
+        if drawn is None:
+            raise SystemExit("the buffer holds no complete episode")
+        return np.asarray(drawn[1])
+    z = th.as_tensor(buffer.sample_prior_goals(n), device=vae.device)
+    with th.no_grad():
+        return vae.denormalize(vae.decode(z)).cpu().numpy()
+
+
+def nearest_states(frames: np.ndarray, images: np.ndarray, states: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """The state of each frame's nearest reference image (pixel L2)."""
+    b = images.reshape(len(images), -1).astype(np.float32)
+    bb = (b * b).sum(1)
+    out = []
+    for start in range(0, len(frames), chunk):
+        a = frames[start : start + chunk].reshape(-1, b.shape[1]).astype(np.float32)
+        out.append(states[(bb[None, :] - 2.0 * a @ b.T).argmin(axis=1)])
+    return np.concatenate(out)
+
+
+def histogram_entropy(points: np.ndarray, low: np.ndarray, high: np.ndarray, bins: int = 20) -> float:
+    """Normalised entropy of ``points`` (n, d) on a grid of ``bins`` per coordinate over [low, high]."""
+    counts, _ = np.histogramdd(points, bins=bins, range=list(zip(low, high, strict=True)))
+    p = counts.ravel() / counts.sum()
+    p = p[p > 0]
+    return float(-(p * np.log(p)).sum() / np.log(bins ** points.shape[1]))
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sweep", required=True, help="the sweep folder (logs/sweeps/NAME)")
+    parser.add_argument("--runs", nargs="+", required=True, help="run ids (folders under <sweep>/runs)")
+    parser.add_argument("--goals", type=int, default=1000, help="goals drawn per run")
+    parser.add_argument("--reference", type=int, default=3000, help="reference goal images with known states")
+    parser.add_argument("--row", type=int, default=12, help="goals shown per run in the PNG")
+    parser.add_argument("--out-png", default=None, help="write the goal rows here")
+    parser.add_argument("--seed", type=int, default=0)
+    add_output_args(parser)
+    args = parser.parse_args(argv)
+
+    import gymnasium as gym
+    import torch as th
+    from stable_baselines3.common.save_util import load_from_pkl
+
+    import sb3_skewfit.envs  # noqa: F401  (registers the envs)
+    from sb3_skewfit.callbacks import image_grid
+    from sb3_skewfit.envs.goal_sets import generate_goal_set
+    from sb3_skewfit.vae import load_vae
+
+    th.set_num_threads(1)
+    references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    lines = [
+        f"Command: `{command_line(argv)}`",
+        "",
+        f"{args.goals} goals per run; true states by the nearest of {args.reference} reference goal images (pixel L2).",
+        "",
+        "| run | goals from | object coordinates behind the goals: std | entropy (1 = uniform) | open doors |",
+        "|---|---|---|---:|---:|",
+    ]
+    rows = []
+    for run_id in args.runs:
+        run_dir = os.path.join(args.sweep, "runs", run_id)
+        spec, vae_path, buffer_path, source, partial = run_files(run_dir)
+        env_id = spec["env"]
+        if env_id not in OBJECT_DIMS:
+            raise SystemExit(f"run {run_id} is on {env_id}; this script knows {sorted(OBJECT_DIMS)}")
+        if env_id not in references:
+            env = gym.make(env_id)
+            ref = generate_goal_set(env, args.reference, seed=args.seed + 12345)
+            base = env.unwrapped
+            references[env_id] = (ref.images, ref.states, np.asarray(base.goal_low), np.asarray(base.goal_high))
+            env.close()
+        images, states, low, high = references[env_id]
+        dims = OBJECT_DIMS[env_id]
+        vae, _ = load_vae(vae_path, device="cpu")
+        vae.eval()
+        buffer = load_from_pkl(buffer_path)
+        buffer.rng = np.random.default_rng(args.seed)
+        label = run_id + (" (partial)" if partial else "")
+        for name, frames in (
+            (f"exploration goals ({source})", proposed_goals(vae, buffer, source, args.goals)),
+            ("visited states (uniform over the buffer)", np.asarray(buffer.sample_density_data(args.goals, skewed=False))),
+        ):
+            obj = nearest_states(frames, images, states)[:, dims]
+            std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
+            entropy = histogram_entropy(obj, low[dims], high[dims])
+            opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
+            lines.append(f"| {label} | {name} | {std} | {entropy:.3f} | {opened} |")
+            if name.startswith("exploration"):
+                rows.append(frames[: args.row])
+    for env_id, (_, states, low, high) in references.items():
+        obj = states[:, OBJECT_DIMS[env_id]]
+        opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
+        std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
+        entropy = histogram_entropy(obj, low[OBJECT_DIMS[env_id]], high[OBJECT_DIMS[env_id]])
+        lines.append(f"| reference: {env_id}'s uniform goals | - | {std} | {entropy:.3f} | {opened} |")
+    emit(lines, args)
+    if args.out_png:
+        import cv2
+
+        grid = image_grid(rows)
+        grid = cv2.resize(grid, (grid.shape[1] * 2, grid.shape[0] * 2), interpolation=cv2.INTER_NEAREST)
+        os.makedirs(os.path.dirname(os.path.abspath(args.out_png)), exist_ok=True)
+        cv2.imwrite(args.out_png, cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
+        print(f"wrote {args.out_png}: one row of exploration goals per run, in the order of --runs")
+
+
+if __name__ == "__main__":
+    main()
