@@ -9,13 +9,14 @@ run draws them, by its ``LatentGoalVecEnv`` source:
 - ``prior``: latents from the buffer's prior (N(0, I), or the fitted Gaussian), decoded (RIG, and
   RIG + Skew-Fit on the pusher, whose VAE is trained on p_skewed).
 
-As references it draws stored frames uniformly (the states the run visited). The true state
-behind each goal frame is that of its nearest frame (pixel L2) among ``--reference`` goal images
+Where those are not the VAE's own samples, it also decodes prior samples, q_phi^G (what Fig. 12
+shows for both methods). As a reference it draws stored frames uniformly (the states the run
+visited). The true state behind each goal frame is that of its nearest frame (pixel L2) among ``--reference`` goal images
 of the env rendered from known states, uniform over the goal box (``generate_goal_set``). Reported
 per run: the std of the task object's coordinates behind the goals (door angle; puck / object
 position), their normalised histogram entropy over the goal box (1 = uniform; 20 bins per
-coordinate), and for the door the fraction of goals showing an open door (> 0.05 rad). One PNG row
-per run shows proposed goals.
+coordinate), and for the door the fraction of goals showing an open door (> 0.05 rad). The PNG has
+a row of exploration goals per run, then a row of q_phi^G samples where those differ.
 
 Usage: python benchmarks/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
     --runs sac_SkewFit-VisualDoor-v0_rig_default_seed0 sac_SkewFit-VisualDoor-v0_default_default_seed0 \\
@@ -160,16 +161,19 @@ def main(argv: list[str] | None = None) -> None:
         buffer = load_from_pkl(buffer_path)
         buffer.rng = np.random.default_rng(args.seed)
         label = run_id + (" (partial)" if partial else "")
-        for name, frames in (
-            (f"exploration goals ({source})", proposed_goals(vae, buffer, source, args.goals)),
-            ("visited states (uniform over the buffer)", np.asarray(buffer.sample_density_data(args.goals, skewed=False))),
-        ):
+        kinds = [(f"exploration goals ({source})", proposed_goals(vae, buffer, source, args.goals))]
+        if source != "prior":  # Fig. 12 shows the VAE's own samples, q_phi^G, for every method
+            kinds.append(("VAE samples q_phi^G (prior, decoded)", proposed_goals(vae, buffer, "prior", args.goals)))
+        kinds.append(
+            ("visited states (uniform over the buffer)", np.asarray(buffer.sample_density_data(args.goals, skewed=False)))
+        )
+        for name, frames in kinds:
             obj = nearest_states(frames, images, states)[:, dims]
             std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
             entropy = histogram_entropy(obj, low[dims], high[dims])
             opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
             lines.append(f"| {label} | {name} | {std} | {entropy:.3f} | {opened} |")
-            if name.startswith("exploration"):
+            if not name.startswith("visited"):
                 rows.append(frames[: args.row])
     for env_id, (_, states, low, high) in references.items():
         obj = states[:, OBJECT_DIMS[env_id]]
@@ -185,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
         grid = cv2.resize(grid, (grid.shape[1] * 2, grid.shape[0] * 2), interpolation=cv2.INTER_NEAREST)
         os.makedirs(os.path.dirname(os.path.abspath(args.out_png)), exist_ok=True)
         cv2.imwrite(args.out_png, cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
-        print(f"wrote {args.out_png}: one row of exploration goals per run, in the order of --runs")
+        print(f"wrote {args.out_png}: per run in the order of --runs, its exploration goals, then q_phi^G samples if other")
 
 
 if __name__ == "__main__":

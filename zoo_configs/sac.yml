@@ -140,7 +140,8 @@ SkewFit/VisualDoor-v0#hazan:
 # Two-core CPU profile (deviation from Tables 2-3 and C.3/C.5 to run a few thousand steps in minutes):
 # batch 128, 1 gradient step, 1K steps before training, a 20K buffer, N = 4 latents, VAE batch 32 and
 # a short schedule (MLE 200 batches every 500 steps for 2K steps, then Skew-Fit 100 batches every 500). Same task
-# values (Table 3).
+# values (Table 3). Measured: it runs the pipeline in minutes but did not learn the door in 20K-50K steps,
+# while the paper's settings above did by 30K (seed 0; benchmarks/RESULTS.md, "Visual Door at the paper's settings").
 SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
   <<: *visual_door
   n_timesteps: 5000                # deviation: minutes on two cores
