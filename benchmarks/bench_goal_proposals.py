@@ -28,53 +28,55 @@ from __future__ import annotations
 import argparse
 import glob
 import os
-import re
 import sys
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _report import add_output_args, command_line, emit
+from bench_vae_skew_dataset import nearest_angles
 
 #: State coordinates of the task object (App. D): door angle; puck x, y; object y, z.
 OBJECT_DIMS = {"SkewFit/VisualDoor-v0": [3], "SkewFit/VisualPusher-v0": [2, 3], "SkewFit/VisualPickup-v0": [2, 3]}
 OPEN_ANGLE = 0.05  # rad: a door frame shows an open door above this
 
 
-def run_files(run_dir: str) -> tuple[dict, str, str, str, bool]:
-    """(spec, VAE checkpoint, replay buffer, exploration-goal source, partial) of a sweep run."""
+def run_files(run_dir: str) -> tuple[str, str, str, str, bool]:
+    """(env id, VAE checkpoint, replay buffer, exploration-goal source, partial) of a sweep run,
+    read from the rl_zoo3 files of its newest experiment folder (``args.yml``, ``config.yml``)."""
     import yaml
 
     from sb3_skewfit.sweep.runs import experiment_folders, newest_checkpoint, read_result
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
-    result = read_result(run_dir)
-    if result is not None:
-        spec, folder = result["spec"], experiment_folders(run_dir, result["spec"]["algo"])[-1]
-        model, buffer, partial = os.path.join(folder, spec["env"].replace("/", "-") + ".zip"), "replay_buffer.pkl", False
+    def saved(folder: str, name: str) -> dict:
+        paths = glob.glob(os.path.join(folder, "*", name))
+        if not paths:
+            raise SystemExit(f"no {name} under {folder}: not an rl_zoo3 run folder")
+        with open(paths[0]) as f:
+            return dict(yaml.load(f, Loader=yaml.UnsafeLoader))
+
+    started = glob.glob(os.path.join(run_dir, "logs", "*", "*", "*", "args.yml"))  # logs/<algo>/<ENV>_<n>/<ENV>/
+    if not started:
+        raise SystemExit(f"{run_dir} holds no rl_zoo3 run yet: run its sweep first")
+    run_args = saved(os.path.dirname(os.path.dirname(started[0])), "args.yml")
+    algo, env_id = run_args["algo"], run_args["env"]
+    if read_result(run_dir) is not None:
+        folder = experiment_folders(run_dir, algo)[-1]
+        model, buffer, partial = os.path.join(folder, env_id.replace("/", "-") + ".zip"), "replay_buffer.pkl", False
     else:
-        attempts = os.path.join(run_dir, "attempts.jsonl")
-        if not os.path.isfile(attempts):
-            raise SystemExit(f"{run_dir} is not a sweep run folder (no attempts.jsonl)")
-        algo = os.path.basename(run_dir).split("_", 1)[0]
         checkpoint = newest_checkpoint(run_dir, algo)
         if checkpoint is None:
             raise SystemExit(f"{run_dir} has no complete checkpoint yet: let the sweep run further")
         model, steps = checkpoint
         folder, buffer, partial = os.path.dirname(model), f"rl_model_replay_buffer_{steps}_steps.pkl", True
-        spec = {"env": re.sub(r"_\d+$", "", os.path.basename(folder)).replace("-", "/", 1), "algo": algo}
-    configs = glob.glob(os.path.join(folder, "*", "config.yml"))
-    if not configs:
-        raise SystemExit(f"no config.yml under {folder}: not an rl_zoo3 run folder")
-    with open(configs[0]) as f:
-        hyperparams = dict(yaml.load(f, Loader=yaml.UnsafeLoader))
-    wrappers = hyperparams.get("vec_env_wrapper") or []
+    wrappers = saved(folder, "config.yml").get("vec_env_wrapper") or []
     sources = [
         w[k].get("source", "skewed") for w in wrappers if isinstance(w, dict) for k in w if k.endswith("LatentGoalVecEnv")
     ]
     if not sources:
         raise SystemExit(f"{run_dir} has no LatentGoalVecEnv in its config: pick a run on a visual task")
-    return spec, find_vae_checkpoint(model), os.path.join(folder, buffer), sources[0], partial
+    return env_id, find_vae_checkpoint(model), os.path.join(folder, buffer), sources[0], partial
 
 
 def proposed_goals(vae, buffer, source: str, n: int) -> np.ndarray:
@@ -91,23 +93,19 @@ def proposed_goals(vae, buffer, source: str, n: int) -> np.ndarray:
         return vae.denormalize(vae.decode(z)).cpu().numpy()
 
 
-def nearest_states(frames: np.ndarray, images: np.ndarray, states: np.ndarray, chunk: int = 256) -> np.ndarray:
-    """The state of each frame's nearest reference image (pixel L2)."""
-    b = images.reshape(len(images), -1).astype(np.float32)
-    bb = (b * b).sum(1)
-    out = []
-    for start in range(0, len(frames), chunk):
-        a = frames[start : start + chunk].reshape(-1, b.shape[1]).astype(np.float32)
-        out.append(states[(bb[None, :] - 2.0 * a @ b.T).argmin(axis=1)])
-    return np.concatenate(out)
-
-
 def histogram_entropy(points: np.ndarray, low: np.ndarray, high: np.ndarray, bins: int = 20) -> float:
     """Normalised entropy of ``points`` (n, d) on a grid of ``bins`` per coordinate over [low, high]."""
     counts, _ = np.histogramdd(points, bins=bins, range=list(zip(low, high, strict=True)))
     p = counts.ravel() / counts.sum()
     p = p[p > 0]
     return float(-(p * np.log(p)).sum() / np.log(bins ** points.shape[1]))
+
+
+def describe(obj: np.ndarray, env_id: str, low: np.ndarray, high: np.ndarray) -> str:
+    """Table cells for the object coordinates ``obj`` behind some goals: std, entropy, open doors."""
+    std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
+    opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
+    return f"{std} | {histogram_entropy(obj, low, high):.3f} | {opened}"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -144,8 +142,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for run_id in args.runs:
         run_dir = os.path.join(args.sweep, "runs", run_id)
-        spec, vae_path, buffer_path, source, partial = run_files(run_dir)
-        env_id = spec["env"]
+        env_id, vae_path, buffer_path, source, partial = run_files(run_dir)
         if env_id not in OBJECT_DIMS:
             raise SystemExit(f"run {run_id} is on {env_id}; this script knows {sorted(OBJECT_DIMS)}")
         if env_id not in references:
@@ -156,6 +153,7 @@ def main(argv: list[str] | None = None) -> None:
             env.close()
         images, states, low, high = references[env_id]
         dims = OBJECT_DIMS[env_id]
+        low, high = low[dims], high[dims]
         vae, _ = load_vae(vae_path, device="cpu")
         vae.eval()
         buffer = load_from_pkl(buffer_path)
@@ -168,19 +166,15 @@ def main(argv: list[str] | None = None) -> None:
             ("visited states (uniform over the buffer)", np.asarray(buffer.sample_density_data(args.goals, skewed=False)))
         )
         for name, frames in kinds:
-            obj = nearest_states(frames, images, states)[:, dims]
-            std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
-            entropy = histogram_entropy(obj, low[dims], high[dims])
-            opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
-            lines.append(f"| {label} | {name} | {std} | {entropy:.3f} | {opened} |")
+            obj = nearest_angles(frames, images, states)[:, dims]
+            lines.append(f"| {label} | {name} | {describe(obj, env_id, low, high)} |")
             if not name.startswith("visited"):
                 rows.append(frames[: args.row])
     for env_id, (_, states, low, high) in references.items():
-        obj = states[:, OBJECT_DIMS[env_id]]
-        opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
-        std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
-        entropy = histogram_entropy(obj, low[OBJECT_DIMS[env_id]], high[OBJECT_DIMS[env_id]])
-        lines.append(f"| reference: {env_id}'s uniform goals | - | {std} | {entropy:.3f} | {opened} |")
+        dims = OBJECT_DIMS[env_id]
+        lines.append(
+            f"| reference: {env_id}'s uniform goals | - | {describe(states[:, dims], env_id, low[dims], high[dims])} |"
+        )
     emit(lines, args)
     if args.out_png:
         import cv2

@@ -196,7 +196,8 @@ def goal_samples(vae, n: int, seed: int) -> np.ndarray:
 
 
 def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """The door angle of each sample's nearest uniform image (pixel L2): the state a proposed goal shows."""
+    """``angles[i]`` of each sample's nearest image ``images[i]`` (pixel L2): the door angle (or any
+    per-image state) a proposed goal shows."""
     a = samples.reshape(len(samples), -1).astype(np.float32)
     b = images.reshape(len(images), -1).astype(np.float32)
     d = (a * a).sum(1)[:, None] - 2.0 * a @ b.T + (b * b).sum(1)[None, :]

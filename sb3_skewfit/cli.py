@@ -247,6 +247,7 @@ def cmd_record_video(argv: list[str]) -> None:
     import numpy as np
     from rl_zoo3.utils import EnvironmentName, get_model_path
 
+    from sb3_skewfit.evaluation import DEFAULT_METRICS
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.video import record_video, save_last_frames
 
@@ -288,7 +289,7 @@ def cmd_record_video(argv: list[str]) -> None:
     if metrics:
         print(f"final metrics (mean over episodes): {metrics}")
     if args.last_frames is not None:
-        metric = next((k for k in result["episodes"][0] if k.endswith(("_difference", "_distance"))), None)
+        metric = next((k for k in DEFAULT_METRICS if k in result["episodes"][0]), None)
         titles = [
             f"episode {i + 1}" + (f": {metric} {e[metric]:.3f}" if metric else "") for i, e in enumerate(result["episodes"])
         ]
