@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import platform
 import sys
 
 
@@ -27,3 +28,17 @@ def emit(lines: list[str], args: argparse.Namespace) -> str:
         with open(args.out, "a" if args.append else "w") as fh:
             fh.write(text + "\n")
     return text
+
+
+def machine() -> str:
+    """The CPU model (from /proc/cpuinfo where there is one), visible cores, RAM and OS."""
+    cpu = platform.processor() or "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    import psutil
+
+    mem = psutil.virtual_memory().total / 2**30
+    return f"{cpu}, {os.cpu_count()} cores visible, {mem:.0f} GiB RAM, {platform.system()} {platform.release()}"

@@ -28,7 +28,7 @@ import time
 from typing import Any
 
 import numpy as np
-from _report import add_output_args, command_line, emit
+from _report import add_output_args, command_line, emit, machine
 
 
 def array_bytes(obj: Any, seen: set[int] | None = None) -> int:
@@ -129,19 +129,6 @@ def worker(kind: str, env_id: str, size: int, real_steps: int, seed: int) -> dic
         out["episode_frames_capacity"] = buf.frames.capacity
         out["episodes_lost"] = buf.n_episodes_lost
     return out
-
-
-def machine() -> str:
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    import psutil
-
-    mem = psutil.virtual_memory().total / 2**30
-    return f"{cpu}, {os.cpu_count()} cores visible, {mem:.0f} GiB RAM, {platform.system()} {platform.release()}"
 
 
 def main() -> None:

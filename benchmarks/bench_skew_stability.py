@@ -2,7 +2,7 @@
 
 ``--task four_rooms``: SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml).
 ``--task point_maze``: the same on Gymnasium-Robotics' PointMaze_UMaze-v3 (a state task from
-outside the package). ``--task visual_door``: RIG + Skew-Fit from pixels with the ``SkewFit/VisualDoor-v0#cpu`` profile
+outside the package). ``--task visual_door``: RIG + Skew-Fit from pixels with the former ``SkewFit/VisualDoor-v0#cpu`` profile
 (ConvVAE latent 16, N = 4, alpha = -1/2, MLE 200 batches every 500 steps for 2K steps after the
 first 1K, then 100 skewed batches every 500 steps). Each task runs once with the VAE
 fine-tuned on p_skewed samples alone after the MLE phase (``uniform_fraction=0``, how the package
@@ -132,7 +132,7 @@ def run_point_maze(mode: str, seed: int, steps: int) -> dict:
 
 
 def run_visual_door(mode: str, seed: int, steps: int, n_importance_samples: int = 4) -> dict:
-    """The ``SkewFit/VisualDoor-v0#cpu`` values of zoo_configs/sac.yml (N = 4; Table 2's N = 10 with
+    """The former ``SkewFit/VisualDoor-v0#cpu`` values of zoo_configs/sac.yml (N = 4; Table 2's N = 10 with
     ``n_importance_samples``), with the skewed phase's uniform fraction set."""
     os.environ.setdefault("MUJOCO_GL", "egl")
     import torch as th

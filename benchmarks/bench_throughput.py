@@ -1,11 +1,11 @@
 """Env steps/s of RIG + Skew-Fit from pixels against plain SAC + HER on the same latent envs.
 
 Both runs: SAC on SkewFit/VisualDoor-v0 through a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`
-(ConvVAE latent 16, beta 20), the same networks and SAC settings (the ``#cpu`` profile: [400, 300],
+(ConvVAE latent 16, beta 20), the same networks and SAC settings (the former ``#cpu`` profile: [400, 300],
 batch 128, 1 gradient step per step), the same ``--steps`` and ``--learning-starts``.
 
 - Skew-Fit: exploration goals from p_skewed, ``LatentSkewFitReplayBuffer(alpha=-0.5)``
-  with 20/30/50 rollout/future/skewed goals, and a ``VAETrainingCallback`` with the ``#cpu``
+  with 20/30/50 rollout/future/skewed goals, and a ``VAETrainingCallback`` with the former ``#cpu``
   schedule (MLE 100 batches every 500 steps for 1K steps, then Skew-Fit 50 batches every 500 steps;
   VAE batch 32, N = 4), starting at ``learning_starts``;
 - SAC + HER: the same wrapper with a frozen VAE and ``source="env"`` (the env's goal images),

@@ -1,7 +1,7 @@
 """Learning from pixels: RIG against RIG + Skew-Fit on a visual task, several seeds, same budget.
 
-Each run is ``sb3_skewfit train --algo sac --env ENV --variant V`` with the bundled config
-(``cpu`` / ``rig-cpu``: the CPU profiles, named deviations from Tables 2-3), evaluated every
+Each run is ``sb3_skewfit train --algo sac --env ENV [--variant V]`` with the bundled config
+(``skewfit``: the env id entry, RIG + Skew-Fit; ``rig``; ``hazan``), evaluated every
 ``--eval-freq`` steps on the env's presampled goal images with the deterministic policy
 (``GoalEvalCallback``: final true-state metric). Then ``sb3_skewfit plot`` draws the curves.
 
@@ -39,8 +39,7 @@ def train(args, variant: str, seed: int) -> str:
         args.algo,
         "--env",
         args.env,
-        "--variant",
-        variant,
+        *([] if variant == "skewfit" else ["--variant", variant]),
         "-n",
         str(args.steps),
         "--seed",
@@ -69,7 +68,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--env", default="SkewFit/VisualDoor-v0", choices=sorted(METRIC))
     parser.add_argument("--algo", default="sac")
-    parser.add_argument("--variants", nargs="+", default=["rig-cpu", "cpu"], help="config variants to compare")
+    parser.add_argument("--variants", nargs="+", default=["rig", "skewfit"], help="config variants to compare")
     parser.add_argument("--steps", type=int, default=10000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--eval-freq", type=int, default=2500)

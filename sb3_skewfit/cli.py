@@ -55,7 +55,7 @@ policy on the env's own goals.
 sb3_skewfit flags:
   --algo ALGO               sac (default), td3, tqc
   --env ENV_ID              a registered SkewFit/ env (default SkewFit/FourRooms-v0)
-  --variant NAME            the config entry "<env id>#NAME" (e.g. mle, her, rig, hazan, cpu);
+  --variant NAME            the config entry "<env id>#NAME" (e.g. mle, her, rig, hazan);
                             without it, the env id's entry (RIG + Skew-Fit / Skew-Fit)
   --final-eval-episodes N   episodes of the final evaluation on the env's goals (default 100; 0 skips);
                             success and final distances are printed and written to final_evaluation.json

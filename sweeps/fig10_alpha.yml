@@ -1,7 +1,9 @@
 # Fig. 10: the skew exponent alpha on Visual Door and Visual Pusher (RIG + Skew-Fit entries of
 # zoo_configs/sac.yml; only the buffer's alpha changes), 3 seeds. The paper: every alpha < 0 beats 0.
-# At the paper's setting (Table 2: batch 1024, 2 updates per step) this needs a GPU per run
-# (gpus_per_run: 1 on a Ray cluster); on CPUs add `variants: [cpu]` for the two-core profile.
+# At the paper's setting (Table 2: batch 1024, 2 updates per step) one CPU core runs about 4 env
+# steps/s, 85 min per 30K steps: the door (solved by 30K, sweeps/visual_door_table2.yml) at
+# n_timesteps 30000 is ~21 core-hours for the 15 runs. On a Ray cluster, gpus_per_run: 1 puts each
+# run on a GPU.
 #   sb3_skewfit sweep sweeps/fig10_alpha.yml [--ray-address auto]
 name: fig10_alpha
 algos: [sac]

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 import torch as th
-from cli_helpers import run_cli
+from cli_helpers import run_cli, tiny_pixel_args
 from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.env_util import make_vec_env
 
@@ -530,7 +530,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
         entries = yaml.safe_load(f)
     assert "SkewFit/FourRooms-v0" in entries
     for env_id, table in TABLE_3.items():
-        for variant in ("", "#rig", "#hazan", "#cpu", "#rig-cpu"):
+        for variant in ("", "#rig", "#hazan"):
             entry = entries[env_id + variant]
             kwargs = entry["replay_buffer_kwargs"]
             wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.vec_env.LatentGoalVecEnv"]
@@ -538,7 +538,7 @@ def test_visual_configs_follow_tables_2_and_3(algo):
             assert entry["replay_buffer_class"] == "LatentSkewFitReplayBuffer"
             assert (wrapper["latent_dim"], wrapper["beta"]) == (table["latent_dim"], table["beta"])
             assert entry["eval_env_kwargs"]["eval_goals"] is True and entry["gamma"] == 0.99
-            assert entry["policy_kwargs"] == "dict(net_arch=[400, 300])"
+            assert entry["policy_kwargs"] == "dict(net_arch=[400, 300], optimizer_kwargs=dict(fused=True))"
             rig = "rig" in variant or variant == "#hazan"
             assert kwargs["alpha"] == (0.0 if rig else table["alpha"])
             source = "prior" if rig else table["source"]
@@ -546,27 +546,15 @@ def test_visual_configs_follow_tables_2_and_3(algo):
             assert kwargs[f"{source}_goal_fraction"] == 0.5 and kwargs["future_goal_fraction"] == 0.3
             assert kwargs.get("hazan_lambda", 0.0) == (table["hazan"] if variant == "#hazan" else 0.0)
             assert kwargs["log_prob_precision"] == "auto"
-            if "cpu" in variant:
-                assert entry["batch_size"] < 1024 and entry["n_timesteps"] <= 10_000
-            else:  # Table 2, C.3
-                assert (entry["batch_size"], entry["gradient_steps"], entry["buffer_size"]) == (1024, 2, 100_000)
-                assert kwargs["n_importance_samples"] == 10 and entry["learning_starts"] == 10_000
-                assert (vae["schedule"], vae["batch_size"], vae["start_step"]) == (table["schedule"], 64, 10_000)
+            # Table 2, C.3
+            assert (entry["batch_size"], entry["gradient_steps"], entry["buffer_size"]) == (1024, 2, 100_000)
+            assert kwargs["n_importance_samples"] == 10 and entry["learning_starts"] == 10_000
+            assert (vae["schedule"], vae["batch_size"], vae["start_step"]) == (table["schedule"], 64, 10_000)
+    # The three above are all the visual entries: no smaller profile that was not shown to learn.
+    assert {key.partition("#")[2] for key in entries if key.startswith("SkewFit/Visual")} == {"", "rig", "hazan"}
 
 
-TINY = [
-    "--final-eval-episodes",
-    "2",
-    "-params",
-    "policy_kwargs:dict(net_arch=[16,16])",
-    "learning_starts:150",
-    "batch_size:32",
-    "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=3)], "
-    "batch_size=16, start_step=100, model_class='conv')}]",
-]
-
-
-def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
+def test_cli_pixel_entry_produces_model_vae_and_eval_metrics(tmp_path):
     result = run_cli(
         [
             "train",
@@ -574,22 +562,15 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
             "sac",
             "--env",
             ENV_ID,
-            "--variant",
-            "cpu",
             "-n",
             "300",
             "-f",
             "logs",
-            "--num-threads",
-            "1",
             "--eval-freq",
             "300",
             "--eval-episodes",
             "2",
-            "--eval-env-kwargs",
-            "eval_goals:True",
-            "n_eval_goals:4",
-            *TINY,
+            *tiny_pixel_args(),
         ],
         tmp_path,
     )
@@ -619,7 +600,7 @@ def test_cli_cpu_variant_produces_model_vae_and_eval_metrics(tmp_path):
 )
 def test_cli_bad_config_is_one_line(params, message, tmp_path):
     result = run_cli(
-        ["train", "--env", ENV_ID, "--variant", "cpu", "-n", "10", "--eval-freq", "-1", "-params", params], tmp_path
+        ["train", "--env", ENV_ID, "-n", "10", "--eval-freq", "-1", "-params", "buffer_size:1000", params], tmp_path
     )
     assert result.returncode == 2, result.stderr[-2000:]
     assert message in result.stderr and "Traceback" not in result.stderr

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch as th
 from cli_helpers import run_cli as _run_cli
+from cli_helpers import tiny_pixel_args
 from stable_baselines3.common.save_util import load_from_pkl
 
 from sb3_skewfit import cli
@@ -17,23 +18,11 @@ from sb3_skewfit.vae import load_vae, save_vae
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 TINY = [
-    "--final-eval-episodes",
-    "2",
-    "--variant",
-    "cpu",
-    "--num-threads",
-    "1",
     "--eval-freq",
     "-1",
     "--verbose",
     "0",
-    "-params",
-    "policy_kwargs:dict(net_arch=[16,16])",
-    "learning_starts:150",
-    "batch_size:32",
-    "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=100, every=100, batches=3, "
-    "skew=False), dict(until=None, every=100, batches=3)], batch_size=16, start_step=100, model_class='conv', "
-    "log_images=0)}]",
+    *tiny_pixel_args("[dict(until=100, every=100, batches=3, skew=False), dict(until=None, every=100, batches=3)]"),
 ]
 
 

@@ -6,30 +6,14 @@ import sys
 import numpy as np
 import pytest
 from cli_helpers import run_cli as _run_cli
+from cli_helpers import tiny_pixel_args
 
 from sb3_skewfit.video import FrameWriter, side_by_side
 
 cv2 = pytest.importorskip("cv2")
 
 ENV_ID = "SkewFit/VisualDoor-v0"
-TINY = [
-    "--final-eval-episodes",
-    "2",
-    "--variant",
-    "cpu",
-    "--num-threads",
-    "1",
-    "--eval-freq",
-    "-1",
-    "--verbose",
-    "0",
-    "-params",
-    "policy_kwargs:dict(net_arch=[16,16])",
-    "learning_starts:150",
-    "batch_size:32",
-    "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, batches=3)], "
-    "batch_size=16, start_step=100, model_class='conv', log_images=0)}]",
-]
+TINY = ["--eval-freq", "-1", "--verbose", "0", *tiny_pixel_args()]
 
 
 def run_cli(args, cwd):

@@ -71,7 +71,10 @@ SkewFit/FourRooms-v0#her:
 # Visual tasks from 48x48 pixels with TD3 (App. B.1, Fig. 9: Skew-Fit works with TD3 as with SAC);
 # the entries mirror sac.yml, plus TD3's Gaussian exploration noise. App. C.4 Alg. 2, C.5, D:
 # RIG + Skew-Fit (the env id entries),
-# RIG (#rig), RIG + Hazan et al. (#hazan, C.3) and two-core CPU profiles (#cpu, #rig-cpu).
+# RIG (#rig) and RIG + Hazan et al. (#hazan, C.3).
+# No smaller CPU profile: batch 128 x 1 with a short VAE schedule did not learn the door in 20K-50K
+# steps (3 seeds), while these Table 2 settings did by 30K, about 85 min per run on one CPU core
+# (benchmarks/RESULTS.md, "Visual Door at the paper's settings"). Tests shrink them with -params.
 # The policy sees VAE latents (LatentGoalVecEnv); the buffer stores the frames once and rewards are
 # -||z' - z_g|| recomputed from the current latents (Alg. 2 l. 16). Relabelling (C.3, Alg. 2 l. 14-15):
 # 20% rollout goals, 30% future, 50% from the task's exploration goal distribution (Table 3 "Sample
@@ -82,7 +85,9 @@ SkewFit/FourRooms-v0#her:
 SkewFit/VisualDoor-v0: &visual_door
   n_timesteps: 100000              # not in the paper: about the 2019 code's door run (~95K steps)
   policy: MultiInputPolicy
-  policy_kwargs: "dict(net_arch=[400, 300])"   # Table 2: [400, 300] ReLU policy and Q-function
+  # Table 2: [400, 300] ReLU policy and Q-function. Adam with its fused kernel (the same update, one
+  # kernel for all parameters): 46 against 50 ms per SAC update at batch 1024 on two CPU cores.
+  policy_kwargs: "dict(net_arch=[400, 300], optimizer_kwargs=dict(fused=True))"
   learning_rate: !!float 1e-3      # not in the paper: the 2019 code's learning rate
   tau: 0.001                       # not in the paper: the 2019 code's target smoothing
   noise_type: normal               # not in the paper (B.1 gives no TD3 noise): SB3 zoo's usual TD3 setting
@@ -128,38 +133,6 @@ SkewFit/VisualDoor-v0#hazan:
   <<: *visual_door_rig
   replay_buffer_kwargs: {<<: *visual_door_rig_buffer, hazan_lambda: 0.1}
 
-# Two-core CPU profile (deviation from Tables 2-3 and C.3/C.5 to run a few thousand steps in minutes):
-# batch 128, 1 gradient step, 1K steps before training, a 20K buffer, N = 4 latents, VAE batch 32 and
-# a short schedule (MLE 200 batches every 500 steps for 2K steps, then Skew-Fit 100 batches every 500). Same task
-# values (Table 3).
-SkewFit/VisualDoor-v0#cpu: &visual_door_cpu
-  <<: *visual_door
-  n_timesteps: 5000                # deviation: minutes on two cores
-  batch_size: 128                  # deviation (Table 2: 1024)
-  gradient_steps: 1                # deviation (Table 2: 2)
-  buffer_size: 20000               # deviation (Table 2: 1e5)
-  learning_starts: 1000            # deviation (C.3: 10K)
-  replay_buffer_kwargs: &visual_door_cpu_buffer {<<: *visual_door_buffer, n_importance_samples: 4}
-  callback:
-    - sb3_skewfit.callbacks.VAETrainingCallback: &cpu_vae
-        schedule:                  # deviation (C.5 schedule 1 trains 1000 / 200 batches every 500 steps)
-          - {until: 2000, every: 500, batches: 200, skew: false}
-          - {until: null, every: 500, batches: 100, skew: true}
-        batch_size: 32             # deviation (Table 2: 64)
-        start_step: 1000           # deviation (C.3: 10K)
-        model_class: conv
-  eval_env_kwargs:
-    eval_goals: true
-    n_eval_goals: 20               # not in the paper: a small goal set for short runs
-
-SkewFit/VisualDoor-v0#rig-cpu:
-  <<: *visual_door_cpu
-  replay_buffer_kwargs: {<<: *visual_door_cpu_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
-  vec_env_wrapper:
-    - sb3_skewfit.vec_env.LatentGoalVecEnv:
-        <<: *door_wrapper
-        source: prior              # Alg. 2 l. 5
-
 SkewFit/VisualPusher-v0: &visual_pusher
   <<: *visual_door
   n_timesteps: 500000              # not in the paper: about the 2019 code's pusher run (~510K steps)
@@ -184,18 +157,6 @@ SkewFit/VisualPusher-v0#rig: &visual_pusher_rig
 SkewFit/VisualPusher-v0#hazan:
   <<: *visual_pusher_rig
   replay_buffer_kwargs: {<<: *visual_pusher_rig_buffer, hazan_lambda: 0.1}
-
-SkewFit/VisualPusher-v0#cpu: &visual_pusher_cpu
-  <<: *visual_door_cpu
-  monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
-  replay_buffer_kwargs: &visual_pusher_cpu_buffer {<<: *visual_door_cpu_buffer, alpha: -1.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
-  vec_env_wrapper:
-    - sb3_skewfit.vec_env.LatentGoalVecEnv:
-        <<: *pusher_wrapper
-
-SkewFit/VisualPusher-v0#rig-cpu:
-  <<: *visual_pusher_cpu
-  replay_buffer_kwargs: {<<: *visual_pusher_cpu_buffer, alpha: 0.0}
 
 SkewFit/VisualPickup-v0: &visual_pickup
   <<: *visual_door
@@ -225,22 +186,6 @@ SkewFit/VisualPickup-v0#rig: &visual_pickup_rig
 SkewFit/VisualPickup-v0#hazan:
   <<: *visual_pickup_rig
   replay_buffer_kwargs: {<<: *visual_pickup_rig_buffer, hazan_lambda: 0.01}
-
-SkewFit/VisualPickup-v0#cpu: &visual_pickup_cpu
-  <<: *visual_door_cpu
-  monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
-  replay_buffer_kwargs: &visual_pickup_cpu_buffer {<<: *visual_door_cpu_buffer, alpha: -1.0}
-  vec_env_wrapper:
-    - sb3_skewfit.vec_env.LatentGoalVecEnv:
-        <<: *pickup_wrapper
-
-SkewFit/VisualPickup-v0#rig-cpu:
-  <<: *visual_pickup_cpu
-  replay_buffer_kwargs: {<<: *visual_pickup_cpu_buffer, alpha: 0.0, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
-  vec_env_wrapper:
-    - sb3_skewfit.vec_env.LatentGoalVecEnv:
-        <<: *pickup_wrapper
-        source: prior              # Alg. 2 l. 5
 
 # ---------------------------------------------------------------------------------------------
 # Ant (App. D, Table 4): state-based, goals are torso (x, y) positions; the VAE models the 2D

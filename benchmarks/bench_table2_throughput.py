@@ -1,0 +1,217 @@
+"""Env steps/s of RIG + Skew-Fit from pixels at the paper's settings, once training has started,
+and where the wall time goes; stock SB3 / torch options side by side in one run.
+
+Every configuration builds the ``SkewFit/VisualDoor-v0`` entry of ``zoo_configs/sac.yml`` (Tables 2-3:
+SAC [400, 300], batch 1024, 2 gradient steps per env step, buffer 1e5, lr 1e-3, tau 1e-3;
+``LatentSkewFitReplayBuffer`` alpha -1/2 with 20/30/50 rollout/future/skewed goals and N = 10;
+``LatentGoalVecEnv`` latent 16, beta 1, goals from p_skewed; ``VAETrainingCallback`` with C.5
+schedule 1, VAE batch 64), with C.3's 10K random steps before training unless ``--learning-starts``
+says otherwise (the VAE's ``start_step`` follows it). Then ``--window`` env steps are timed: the
+throughput once training has started.
+
+The window's wall time is split into:
+
+- SAC gradient work: ``model.train`` less the replay buffer's ``sample`` inside it;
+- replay sampling: ``sample`` (goal relabelling, latent lookup, rewards from the current latents);
+- VAE gradient work and refresh (re-encoding every stored frame, IWAE log q, priorities): the
+  callback's own timers;
+- the rest: env step and render, encoding of the observation, acting, buffer writes, logging.
+
+C.5 schedule 1 trains 1000 VAE batches every 500 steps for the first 5K steps after the start
+(``--phase mle``, the window's default) and 200 skewed batches every 500 steps after that
+(``--phase skew``: the window then runs the second phase of the schedule from its first step).
+
+Usage: python benchmarks/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [--window 500]
+       [--learning-starts 10000] [--phase mle|skew] [--out FILE [--append]]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from typing import Any
+
+import torch as th
+from _report import add_output_args, command_line, emit, machine
+
+ENV_ID = "SkewFit/VisualDoor-v0"
+
+#: The options compared: torch threads, and Adam's fused kernel for SAC's actor and critic
+#: (stock: ``policy_kwargs=dict(optimizer_kwargs=dict(fused=True))``).
+CONFIGS: dict[str, dict[str, Any]] = {
+    "1t": {"threads": 1, "fused": False, "label": "1 thread (the sweeps' setting)"},
+    "2t": {"threads": 2, "fused": False, "label": "2 threads"},
+    "2t-fused": {"threads": 2, "fused": True, "label": "2 threads, fused Adam for SAC"},
+    "1t-fused": {"threads": 1, "fused": True, "label": "1 thread, fused Adam for SAC"},
+}
+
+
+class _Timer:
+    """Accumulated seconds of a wrapped bound method, counted only once ``armed``."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self.calls = 0
+        self.armed = False
+
+    def wrap(self, fn):
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                if self.armed:
+                    self.seconds += time.perf_counter() - start
+                    self.calls += 1
+
+        return timed
+
+
+def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, seed: int) -> dict[str, float]:
+    from stable_baselines3 import SAC
+    from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+    from stable_baselines3.common.env_util import make_vec_env
+
+    import sb3_skewfit.envs  # noqa: F401
+    from sb3_skewfit.buffers import LatentSkewFitReplayBuffer
+    from sb3_skewfit.callbacks import VAETrainingCallback
+    from sb3_skewfit.callbacks.schedules import SCHEDULES
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
+
+    th.set_num_threads(config["threads"])
+    th.manual_seed(seed)
+    env = LatentGoalVecEnv(
+        make_vec_env(ENV_ID, n_envs=1, seed=seed), latent_dim=16, beta=1.0, source="skewed", device="cpu", seed=seed
+    )
+    policy_kwargs: dict[str, Any] = dict(net_arch=[400, 300])
+    if config["fused"]:
+        policy_kwargs["optimizer_kwargs"] = dict(fused=True)
+    model = SAC(
+        "MultiInputPolicy",
+        env,
+        replay_buffer_class=LatentSkewFitReplayBuffer,
+        replay_buffer_kwargs=dict(
+            alpha=-0.5,
+            rollout_goal_fraction=0.2,
+            future_goal_fraction=0.3,
+            skewed_goal_fraction=0.5,
+            prior_goal_fraction=0.0,
+            log_prob_precision="auto",
+            n_importance_samples=10,
+        ),
+        buffer_size=100_000,
+        batch_size=1024,
+        gradient_steps=2,
+        train_freq=1,
+        learning_starts=learning_starts,
+        learning_rate=1e-3,
+        tau=0.001,
+        gamma=0.99,
+        policy_kwargs=policy_kwargs,
+        seed=seed,
+        device="cpu",
+    )
+    phases = SCHEDULES["c5_1"]["phases"]
+    schedule = phases if phase == "mle" else [dict(phases[-1], until=None)]
+    vae_cb = VAETrainingCallback(
+        schedule=schedule, batch_size=64, start_step=learning_starts, model_class="conv", device="cpu", log_images=0
+    )
+
+    train_timer, sample_timer = _Timer(), _Timer()
+    model.train = train_timer.wrap(model.train)  # type: ignore[method-assign]
+    model.replay_buffer.sample = sample_timer.wrap(model.replay_buffer.sample)  # type: ignore[method-assign, union-attr]
+    marks: dict[str, float] = {}
+
+    class WindowStart(BaseCallback):
+        """Marks the window's first step, the one after the VAE callback's first training: the window
+        of ``window`` steps then holds ``window / 500`` VAE trainings and refreshes, the last at its end."""
+
+        def _on_step(self) -> bool:
+            if "start" not in marks and self.num_timesteps > learning_starts:
+                marks["start"] = time.perf_counter()
+                marks["history"] = float(len(vae_cb.history))
+                train_timer.armed = sample_timer.armed = True
+            return True
+
+    model.learn(learning_starts + window, callback=CallbackList([WindowStart(), vae_cb]))
+    wall = time.perf_counter() - marks["start"]
+    history = vae_cb.history[int(marks["history"]) :]
+    vae_s = float(sum(h["vae/train_time_s"] for h in history))
+    refresh_s = float(sum(h["vae/refresh_time_s"] for h in history))
+    sample_s = sample_timer.seconds
+    sac_s = train_timer.seconds - sample_s
+    env.close()
+    return {
+        "wall_s": wall,
+        "steps_per_s": window / wall,
+        "sac_s": sac_s,
+        "sac_ms_per_update": 1000.0 * sac_s / max(1, 2 * train_timer.calls),
+        "sample_s": sample_s,
+        "vae_s": vae_s,
+        "refresh_s": refresh_s,
+        "rest_s": wall - sac_s - sample_s - vae_s - refresh_s,
+        "n_trainings": float(len(history)),
+        "buffer_size": float(model.replay_buffer.size()),  # type: ignore[union-attr]
+        "refresh_ms_per_state": 1000.0 * refresh_s / max(1.0, sum(h["num_timesteps"] for h in history)),
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--configs", nargs="+", default=["1t", "2t", "2t-fused"], choices=sorted(CONFIGS))
+    parser.add_argument("--window", type=int, default=500, help="timed env steps once training has started")
+    parser.add_argument("--learning-starts", type=int, default=10_000, help="random steps before the window (C.3: 10K)")
+    parser.add_argument("--phase", choices=["mle", "skew"], default="mle", help="the phase of C.5 schedule 1 in the window")
+    parser.add_argument("--seed", type=int, default=0)
+    add_output_args(parser)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+    from sb3_skewfit.vae.precision import native_bfloat16
+
+    results = {name: run(CONFIGS[name], args.window, args.learning_starts, args.phase, args.seed) for name in args.configs}
+    batches = {"mle": "1000 MLE batches of 64", "skew": "200 skewed batches of 64"}[args.phase]
+    lines = [
+        f"# Env steps/s at Table 2 settings, SkewFit/VisualDoor-v0, {args.window} steps once training has started",
+        "",
+        f"Command: `{command_line(argv)}`",
+        "",
+        f"Machine: {machine()}; torch {th.__version__}, Python {platform.python_version()}, "
+        f"native bfloat16: {native_bfloat16('cpu')} (the refresh's log q runs in "
+        f"{'bfloat16' if native_bfloat16('cpu') else 'float32'}); nothing else running.",
+        "",
+        f"SAC [400, 300], batch 1024, 2 gradient steps per env step, N = 10; C.5 schedule 1, phase `{args.phase}` "
+        f"({batches} and a refresh every 500 steps); {args.learning_starts} random steps before the window.",
+        "",
+        "| | env steps/s | SAC ms / update | SAC gradients | replay sampling | VAE gradients | refresh | rest |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for name, r in results.items():
+
+        def share(key: str, r: dict[str, float] = r) -> str:
+            return f"{r[key]:.1f} s ({100.0 * r[key] / r['wall_s']:.0f}%)"
+
+        lines.append(
+            f"| {CONFIGS[name]['label']} | {r['steps_per_s']:.2f} | {r['sac_ms_per_update']:.1f} | {share('sac_s')} | "
+            f"{share('sample_s')} | {share('vae_s')} | {share('refresh_s')} | {share('rest_s')} |"
+        )
+    lines += [
+        "",
+        "Refresh per stored state (every state is re-encoded and its log q re-estimated): "
+        + ", ".join(f"{CONFIGS[n]['label']} {r['refresh_ms_per_state']:.3f} ms" for n, r in results.items())
+        + "; at the 30K states of a 30K-step run that is "
+        + ", ".join(f"{30 * r['refresh_ms_per_state']:.0f} s" for r in results.values())
+        + " per refresh, every 500 steps.",
+        "",
+        "Shares are of the window's wall time. Rest: env step and render, encoding the observation, acting, "
+        f"buffer writes, logging. VAE trainings in the window: {int(next(iter(results.values()))['n_trainings'])}; "
+        f"buffer at the end: {int(next(iter(results.values()))['buffer_size'])} transitions.",
+        "",
+    ]
+    emit(lines, args)
+
+
+if __name__ == "__main__":
+    main()
