@@ -38,6 +38,17 @@ from _report import add_output_args, command_line, emit, machine
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 
+
+def zoo_entry() -> dict[str, Any]:
+    """The bundled ``SkewFit/VisualDoor-v0`` entry of zoo_configs/sac.yml, YAML merge keys resolved."""
+    import yaml
+
+    from sb3_skewfit.zoo_config import config_dir
+
+    with open(os.path.join(config_dir(), "sac.yml")) as f:
+        return yaml.safe_load(f)[ENV_ID]
+
+
 #: The options compared: torch threads, and Adam's fused kernel for SAC's actor and critic
 #: (stock: ``policy_kwargs=dict(optimizer_kwargs=dict(fused=True))``).
 CONFIGS: dict[str, dict[str, Any]] = {
@@ -80,43 +91,37 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
     from sb3_skewfit.callbacks.schedules import SCHEDULES
     from sb3_skewfit.vec_env import LatentGoalVecEnv
 
+    entry = zoo_entry()
+    wrapper = entry["vec_env_wrapper"][0]["sb3_skewfit.vec_env.LatentGoalVecEnv"]
+    vae_kwargs = entry["callback"][0]["sb3_skewfit.callbacks.VAETrainingCallback"]
     th.set_num_threads(config["threads"])
     th.manual_seed(seed)
-    env = LatentGoalVecEnv(
-        make_vec_env(ENV_ID, n_envs=1, seed=seed), latent_dim=16, beta=1.0, source="skewed", device="cpu", seed=seed
-    )
-    policy_kwargs: dict[str, Any] = dict(net_arch=[400, 300])
-    if config["fused"]:
-        policy_kwargs["optimizer_kwargs"] = dict(fused=True)
+    env = LatentGoalVecEnv(make_vec_env(ENV_ID, n_envs=1, seed=seed), device="cpu", seed=seed, **wrapper)
+    policy_kwargs = eval(entry["policy_kwargs"])  # rl_zoo3 evaluates this string the same way
+    policy_kwargs["optimizer_kwargs"] = dict(fused=config["fused"])
     model = SAC(
-        "MultiInputPolicy",
+        entry["policy"],
         env,
         replay_buffer_class=LatentSkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(
-            alpha=-0.5,
-            rollout_goal_fraction=0.2,
-            future_goal_fraction=0.3,
-            skewed_goal_fraction=0.5,
-            prior_goal_fraction=0.0,
-            log_prob_precision="auto",
-            n_importance_samples=10,
-        ),
-        buffer_size=100_000,
-        batch_size=1024,
-        gradient_steps=2,
-        train_freq=1,
+        replay_buffer_kwargs=entry["replay_buffer_kwargs"],
         learning_starts=learning_starts,
-        learning_rate=1e-3,
-        tau=0.001,
-        gamma=0.99,
         policy_kwargs=policy_kwargs,
         seed=seed,
         device="cpu",
+        **{
+            key: entry[key]
+            for key in ("buffer_size", "batch_size", "gradient_steps", "train_freq", "learning_rate", "tau", "gamma")
+        },
     )
-    phases = SCHEDULES["c5_1"]["phases"]
+    phases = SCHEDULES[vae_kwargs["schedule"]]["phases"]
     schedule = phases if phase == "mle" else [dict(phases[-1], until=None)]
     vae_cb = VAETrainingCallback(
-        schedule=schedule, batch_size=64, start_step=learning_starts, model_class="conv", device="cpu", log_images=0
+        schedule=schedule,
+        batch_size=vae_kwargs["batch_size"],
+        start_step=learning_starts,
+        model_class=vae_kwargs["model_class"],
+        device="cpu",
+        log_images=0,
     )
 
     train_timer, sample_timer = _Timer(), _Timer()
