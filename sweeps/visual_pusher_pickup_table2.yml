@@ -1,0 +1,15 @@
+# Visual Pusher and Visual Pickup at the paper's settings (Tables 2-3, C.3; C.5 schedule 2), RIG +
+# Skew-Fit (the env id entries) and RIG (#rig), 3 seeds, the first 100K env steps of each run. The
+# 2019 code's curves: pickup 0.04 -> 0.01 m by ~240K steps, pusher 0.10 -> 0.04 m by ~450K, so 100K
+# shows the start of both. One CPU core runs about 4 env steps/s at these settings (7 h per run);
+# checkpoints every 5K steps, and the report reads the evaluations of unfinished runs (partial).
+#   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
+#   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --report
+name: visual_pusher_pickup_table2
+algos: [sac]
+envs: [SkewFit/VisualPickup-v0, SkewFit/VisualPusher-v0]
+variants: [null, rig]
+seeds: [0, 1, 2]
+n_timesteps: 100000
+save_freq: 5000
+train_args: ["--eval-freq", "10000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]
