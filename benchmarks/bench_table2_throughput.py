@@ -152,7 +152,7 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
         "wall_s": wall,
         "steps_per_s": window / wall,
         "sac_s": sac_s,
-        "sac_ms_per_update": 1000.0 * sac_s / max(1, 2 * train_timer.calls),
+        "sac_ms_per_update": 1000.0 * sac_s / max(1, entry["gradient_steps"] * train_timer.calls),
         "sample_s": sample_s,
         "vae_s": vae_s,
         "refresh_s": refresh_s,
