@@ -12,11 +12,12 @@ variants: [null]
 seeds: [0, 1, 2]
 n_timesteps: 100000
 save_freq: 5000
+# Runs go in this order (alpha = 0, the baseline every alpha < 0 must beat, first).
 overrides:
+  alpha0: ["replay_buffer_kwargs.alpha:0.0"]
   alpha-1: ["replay_buffer_kwargs.alpha:-1.0"]
   alpha-0.75: ["replay_buffer_kwargs.alpha:-0.75"]
   alpha-0.5: ["replay_buffer_kwargs.alpha:-0.5"]
   alpha-0.25: ["replay_buffer_kwargs.alpha:-0.25"]
-  alpha0: ["replay_buffer_kwargs.alpha:0.0"]
 train_args: ["--eval-freq", "5000", "--eval-episodes", "20", "--final-eval-episodes", "50", "--verbose", "0"]
 gpus_per_run: 0
