@@ -263,6 +263,15 @@ SkewFit/Pusher-v0: &pusher_state
   # distance 0.050 against 0.060 m (seed 0; benchmarks/RESULTS.md, "p_skewed on the state tasks").
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
+SkewFit/Pusher-v0#prior:
+  <<: *pusher_state
+  # Table 3 (pusher): exploration goals and half of the relabelling from q_phi^G (samples of the
+  # VAE, itself trained on p_skewed), not stored states: the 2019 push config's goal source.
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
+  vec_env_wrapper:
+    - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
+        source: prior              # Alg. 2 l. 5: goals from the generative model
+
 SkewFit/Pusher-v0#her: &pusher_state_her
   <<: *pusher_state
   replay_buffer_class: HerReplayBuffer
