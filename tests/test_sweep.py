@@ -151,6 +151,21 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
     assert again.returncode == 0 and f"0 trained, {len(runs)} already done" in again.stdout
     assert all((r / "result.json").stat().st_mtime_ns == stamps[r] and len(attempts(r)) <= 2 for r in runs)
 
+    # The same sweep with more steps extends the finished runs from their last checkpoint; the
+    # shorter results are kept aside.
+    longer = [*cmd, "-n", "800"]
+    dry = subprocess.run([*longer, "--dry-run"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert dry.stdout.count("done at 600 steps: extended to 800") == len(runs), dry.stdout
+    extended = subprocess.run(longer, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+    assert extended.returncode == 0, extended.stdout[-3000:] + extended.stderr[-3000:]
+    assert f"{len(runs)} trained, 0 already done" in extended.stdout
+    for r in runs:
+        done = json.loads((r / "result.json").read_text())
+        assert done["final"]["num_timesteps"] == 800 and done["spec"]["n_timesteps"] == 800
+        assert json.loads((r / "result_600_steps.json").read_text())["final"]["num_timesteps"] == 600
+        assert attempts(r)[-1] == "resumed at 600 steps" and attempts(r).count("fresh") == 1
+        assert [e["step"] for e in done["evaluations"]][-2:] == [600, 800]
+
     # The report: every evaluation, curves and the table of final metrics.
     paths = report(Sweep.from_file(str(path), out=str(out)))
     rows = json.loads(open(paths["json"]).read())

@@ -52,6 +52,7 @@ from sb3_skewfit.sweep.runs import (
     execute_run,
     newest_checkpoint,
     read_result,
+    result_steps,
     run_local,
 )
 from sb3_skewfit.sweep.spec import RunSpec, Sweep, SweepError
@@ -67,6 +68,7 @@ __all__ = [
     "main",
     "newest_checkpoint",
     "read_result",
+    "result_steps",
     "report",
     "run_local",
 ]
@@ -121,7 +123,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.dry_run:
         for spec in sweep.runs():
             run_dir = os.path.join(sweep.out, "runs", spec.run_id)
-            state = "done" if read_result(run_dir) else ("started" if os.path.isdir(run_dir) else "to run")
+            result = read_result(run_dir)
+            if result is not None and result_steps(result) < spec.n_timesteps:
+                state = f"done at {result_steps(result)} steps: extended to {spec.n_timesteps}"
+            else:
+                state = "done" if result else ("started" if os.path.isdir(run_dir) else "to run")
             print(f"{spec.run_id}: {state}")
         return
     if args.ray_address:

@@ -155,8 +155,23 @@ def read_result(run_dir: str) -> dict[str, Any] | None:
         return json.load(f)
 
 
+def result_steps(result: dict[str, Any]) -> int:
+    """The ``n_timesteps`` a finished run was trained to (from its ``result.json``)."""
+    return int(result.get("spec", {}).get("n_timesteps", 0))
+
+
+def read_done_result(run_dir: str, n_timesteps: int) -> dict[str, Any] | None:
+    """The run's result if it finished at ``n_timesteps`` steps or more; None if it has none or
+    finished fewer (a longer sweep then extends it)."""
+    done = read_result(run_dir)
+    return done if done is not None and result_steps(done) >= n_timesteps else None
+
+
 def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: float = LOCK_REFRESH_S) -> dict[str, Any]:
     """Train one run to its ``n_timesteps`` (resuming it if it was interrupted) and write ``result.json``.
+
+    A run that finished at fewer steps (the same sweep run again with a larger ``n_timesteps``) is
+    extended from its newest checkpoint; its earlier result is kept as ``result_<steps>_steps.json``.
 
     Returns ``{"status": "done" | "skipped" | "held", "run_id", ...}``: ``skipped`` if it was already
     done, ``held`` if another live process holds it (unless ``wait_for_lock``: then wait for it).
@@ -164,7 +179,7 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
     """
     run_dir = os.path.join(out, "runs", spec.run_id)
     os.makedirs(run_dir, exist_ok=True)
-    done = read_result(run_dir)
+    done = read_done_result(run_dir, spec.n_timesteps)
     if done is not None:
         return {"status": "skipped", "run_id": spec.run_id, "result": done}
     lock = RunLock(run_dir)
@@ -172,13 +187,19 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
         if not wait_for_lock:
             return {"status": "held", "run_id": spec.run_id}
         time.sleep(poll_s)
-        done = read_result(run_dir)
+        done = read_done_result(run_dir, spec.n_timesteps)
         if done is not None:
             return {"status": "skipped", "run_id": spec.run_id, "result": done}
     try:
-        done = read_result(run_dir)  # finished by the previous holder just before we took the lock
+        # Finished by the previous holder just before we took the lock?
+        done = read_done_result(run_dir, spec.n_timesteps)
         if done is not None:
             return {"status": "skipped", "run_id": spec.run_id, "result": done}
+        shorter = read_result(run_dir)
+        if shorter is not None:  # finished at fewer steps: extended below, its result kept aside
+            os.replace(
+                os.path.join(run_dir, RESULT_NAME), os.path.join(run_dir, f"result_{result_steps(shorter)}_steps.json")
+            )
         checkpoint = newest_checkpoint(run_dir, spec.algo)
         if checkpoint is None:
             resume_from, start_step, steps = None, 0, spec.n_timesteps
