@@ -68,8 +68,8 @@ __all__ = [
     "main",
     "newest_checkpoint",
     "read_result",
-    "result_steps",
     "report",
+    "result_steps",
     "run_local",
 ]
 
