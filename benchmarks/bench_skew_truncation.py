@@ -29,8 +29,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _report import add_output_args, command_line, emit
 
 
-def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float]:
-    """(achieved goals, log q, the run's alpha) of the states of a run's final buffer that have a log q."""
+def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float, str]:
+    """(achieved goals, log q, the run's alpha, its env id) of the states of a run's final buffer that have a log q."""
     from stable_baselines3.common.save_util import load_from_pkl
 
     from sb3_skewfit.sweep.runs import experiment_folders, read_result
@@ -46,7 +46,19 @@ def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float]:
     log_q = buffer.log_density[b_idx, e_idx]
     known = np.isfinite(log_q)
     goals = buffer.next_observations["achieved_goal"][b_idx[known], e_idx[known]]
-    return goals.astype(np.float64), log_q[known].astype(np.float64), float(buffer.alpha)
+    return goals.astype(np.float64), log_q[known].astype(np.float64), float(buffer.alpha), result["spec"]["env"]
+
+
+def env_goal_std(env_id: str, n: int = 1000) -> np.ndarray:
+    """Per-coordinate std of the env's own goals (what the agent is evaluated on), over ``n`` resets."""
+    import gymnasium as gym
+
+    import sb3_skewfit.envs  # noqa: F401  (registers the envs)
+
+    env = gym.make(env_id)
+    goals = np.array([env.reset(seed=i)[0]["desired_goal"] for i in range(n)], dtype=np.float64)
+    env.close()
+    return goals.std(axis=0)
 
 
 def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | None, seed: int) -> dict[str, object]:
@@ -59,6 +71,7 @@ def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | N
         "ess": effective_sample_size(w) / len(w),
         "top": float(w.max()),
         "spread": drawn.std(axis=0) / np.maximum(goals.std(axis=0), 1e-12),
+        "std": drawn.std(axis=0),
     }
 
 
@@ -77,11 +90,12 @@ def main(argv: list[str] | None = None) -> None:
         f"Command: `{command_line(argv)}`",
         "",
         "| run | states | log q min / p1 / median / max | alpha | max_weight_ratio | ESS / states | top mass "
-        "| goal std / uniform std, per coordinate |",
-        "|---|---:|---|---:|---:|---:|---:|---|",
+        "| goal std / uniform std, per coordinate | goal std: p_skewed; stored states; the env's goals |",
+        "|---|---:|---|---:|---:|---:|---:|---|---|",
     ]
     for run_dir in args.runs:
-        goals, log_q, alpha = load_states(run_dir)
+        goals, log_q, alpha, env_id = load_states(run_dir)
+        stored, evaluated = goals.std(axis=0), env_goal_std(env_id)
         spread = " / ".join(f"{v:.1f}" for v in (log_q.min(), np.percentile(log_q, 1), np.median(log_q), log_q.max()))
         name = os.path.basename(os.path.normpath(run_dir))
         for a in dict.fromkeys([alpha, *args.alphas]):
@@ -89,9 +103,12 @@ def main(argv: list[str] | None = None) -> None:
                 row = measure(goals, log_q, a, ratio, args.seed)
                 ratio_text = "none" if ratio is None else f"{ratio:g}"
                 std = " / ".join(f"{v:.2f}" for v in row["spread"])  # type: ignore[attr-defined]
+                absolute = "; ".join(
+                    " / ".join(f"{v:.3f}" for v in values) for values in (row["std"], stored, evaluated)  # type: ignore[attr-defined]
+                )
                 lines.append(
                     f"| {name} | {len(log_q)} | {spread} | {a:g} | {ratio_text} | {row['ess']:.4f} | {row['top']:.3f} "
-                    f"| {std} |"
+                    f"| {std} | {absolute} |"
                 )
     emit(lines, args)
 
