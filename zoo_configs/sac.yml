@@ -266,7 +266,8 @@ SkewFit/Pusher-v0: &pusher_state
 SkewFit/Pusher-v0#prior:
   <<: *pusher_state
   # Table 3 (pusher): exploration goals and half of the relabelling from q_phi^G (samples of the
-  # VAE, itself trained on p_skewed), not stored states: the 2019 push config's goal source.
+  # VAE, itself trained on p_skewed), not stored states: the 2019 push config's goal source. On the
+  # state it ended at 0.073 m against 0.050 m from p_skewed (seed 0, 30K; benchmarks/RESULTS.md).
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
