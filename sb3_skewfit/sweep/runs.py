@@ -197,9 +197,7 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
             return {"status": "skipped", "run_id": spec.run_id, "result": done}
         shorter = read_result(run_dir)
         if shorter is not None:  # finished at fewer steps: extended below, its result kept aside
-            os.replace(
-                os.path.join(run_dir, RESULT_NAME), os.path.join(run_dir, f"result_{result_steps(shorter)}_steps.json")
-            )
+            os.replace(os.path.join(run_dir, RESULT_NAME), os.path.join(run_dir, f"result_{result_steps(shorter)}_steps.json"))
         checkpoint = newest_checkpoint(run_dir, spec.algo)
         if checkpoint is None:
             resume_from, start_step, steps = None, 0, spec.n_timesteps
