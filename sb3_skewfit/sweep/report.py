@@ -8,7 +8,7 @@ import os
 from collections.abc import Iterator
 from typing import Any
 
-from sb3_skewfit.sweep.runs import config_alpha, experiment_folders, read_result, run_evaluations
+from sb3_skewfit.sweep.runs import config_alpha, experiment_folders, read_result, result_steps, run_evaluations
 from sb3_skewfit.sweep.spec import Sweep
 
 
@@ -78,10 +78,13 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     for metric in sorted({r["metric"] for r in rows} - {"reward"}):
         paths[f"curves_{metric}"] = _plot_curves(rows, metric, os.path.join(folder, f"curves_{metric}.png"))
 
+    # Finished runs report the steps they were trained to (a sweep extended with -n has several).
+    steps = sorted({result_steps(r) for r in run_results.values() if r is not None} or {sweep.n_timesteps})
     lines = [
         f"# Sweep {sweep.name or os.path.basename(os.path.normpath(sweep.out))}",
         "",
-        f"{sweep.n_timesteps} env steps per run; mean +- std over seeds. 'final' is the CLI's final evaluation "
+        f"{' or '.join(str(n) for n in steps)} env steps per finished run; mean +- std over seeds. "
+        "'final' is the CLI's final evaluation "
         f"(deterministic policy on the env's own goals); 'last {last_n}' averages the last {last_n} evaluations "
         "of the learning curve. Partial runs are counted in 'last' only, and marked.",
         "",
