@@ -2,7 +2,7 @@
 # object distance) alone instead of the whole state's distance. p_skewed goals spread the hand over
 # its whole box (pusher: hand std 0.10 m against 0.03 m in the env's goals), so the hand term
 # dominates the whole-state reward.
-# 30K steps, the evaluation of state_references.yml.
+# 30K steps (-n 60000 extends them), the evaluation of state_references.yml.
 #   sb3_skewfit sweep sweeps/state_skewfit_metric_reward.yml     # resumable: the same command finishes it
 #   sb3_skewfit sweep sweeps/state_skewfit_metric_reward.yml --report
 name: state_skewfit_metric_reward
@@ -13,5 +13,5 @@ seeds: [0, 1, 2]
 n_timesteps: 30000
 save_freq: 5000
 overrides:
-  metric: ["env_kwargs.reward_type:'metric'"]
+  metric: ["env_kwargs.reward_type:'metric'"]   # what SkewFit/Pusher-v0#metric sets
 train_args: ["--eval-freq", "5000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]

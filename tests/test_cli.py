@@ -95,6 +95,13 @@ def test_bundled_configs_are_installed():
             entries = yaml.safe_load(f)
         assert "SkewFit/FourRooms-v0" in entries and "SkewFit/FourRooms-v0#mle" in entries
         assert entries["SkewFit/FourRooms-v0#mle"]["replay_buffer_kwargs"]["alpha"] == 0.0
+    with open(os.path.join(config_dir(), "sac.yml")) as f:
+        sac = yaml.safe_load(f)
+    # The state pusher: the env id entry keeps the env's reward; #metric changes only the reward and budget.
+    metric, default = sac["SkewFit/Pusher-v0#metric"], sac["SkewFit/Pusher-v0"]
+    assert default["env_kwargs"] == {"reward_type": "dense"} and metric["env_kwargs"] == {"reward_type": "metric"}
+    rest = ("env_kwargs", "n_timesteps")
+    assert {k: v for k, v in metric.items() if k not in rest} == {k: v for k, v in default.items() if k not in rest}
 
 
 @pytest.mark.parametrize(

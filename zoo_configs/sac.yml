@@ -207,6 +207,7 @@ SkewFit/Door-v0: &door_state
   # Reward: the env's default, minus the distance of the whole state vector (hand and object), the
   # state analogue of RIG's latent distance and of the 2019 door's "angle_diff_and_hand_distance".
   # Minus the task metric alone (#her-metric) reached the same final metric (benchmarks/RESULTS.md).
+  env_kwargs: {reward_type: dense}
   policy: MultiInputPolicy
   # Deviation: [256, 256] instead of Table 2's [400, 300]; inputs mapped from the goal boxes onto
   # [-1, 1] (fixed bounds, not in the paper): the hand box is centimetres wide. With it SAC + HER
@@ -262,6 +263,16 @@ SkewFit/Pusher-v0: &pusher_state
   # goal and half of the relabelling were that state; truncated, ESS 0.42 and the final puck
   # distance 0.050 against 0.060 m (seed 0; benchmarks/RESULTS.md, "p_skewed on the state tasks").
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
+
+SkewFit/Pusher-v0#metric:
+  <<: *pusher_state
+  # The state Skew-Fit pusher that meets the 0.04 m target: deviation, reward minus the puck
+  # distance alone (the 2019 code's "puck_distance"; the env id entry's is minus the whole state's
+  # distance, whose hand term dominates: p_skewed spreads the hand goals 3x wider than the env's).
+  # 3 seeds: 0.047 +- 0.011 m at 30K, 0.031 +- 0.008 m at 60K; the env id entry 0.044 m at 90K
+  # (seed 0; benchmarks/RESULTS.md, "State Skew-Fit on Pusher and Pickup").
+  n_timesteps: 60000
+  env_kwargs: {reward_type: metric}
 
 SkewFit/Pusher-v0#prior:
   <<: *pusher_state
