@@ -269,7 +269,7 @@ SkewFit/Pusher-v0#metric:
   # The state Skew-Fit pusher that meets the 0.04 m target: deviation, reward minus the puck
   # distance alone (the 2019 code's "puck_distance"; the env id entry's is minus the whole state's
   # distance, whose hand term dominates: p_skewed spreads the hand goals 3x wider than the env's).
-  # 3 seeds: 0.047 +- 0.011 m at 30K, 0.031 +- 0.008 m at 60K; the env id entry 0.044 m at 90K
+  # 3 seeds: 0.047 +- 0.012 m at 30K, 0.031 +- 0.008 m at 60K; the env id entry 0.044 m at 90K
   # (seed 0; benchmarks/RESULTS.md, "State Skew-Fit on Pusher and Pickup").
   n_timesteps: 60000
   env_kwargs: {reward_type: metric}
