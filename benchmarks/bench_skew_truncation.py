@@ -20,6 +20,7 @@ Usage: python benchmarks/bench_skew_truncation.py --runs logs/sweeps/state_refer
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 
@@ -49,6 +50,7 @@ def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float, str]:
     return goals.astype(np.float64), log_q[known].astype(np.float64), float(buffer.alpha), result["spec"]["env"]
 
 
+@functools.cache
 def env_goal_std(env_id: str, n: int = 1000) -> np.ndarray:
     """Per-coordinate std of the env's own goals (what the agent is evaluated on), over ``n`` resets."""
     import gymnasium as gym
@@ -67,11 +69,12 @@ def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | N
     w = truncate_weights(skew_weights(log_q, alpha), ratio)
     w = w / w.sum()
     drawn = goals[np.random.default_rng(seed).choice(len(w), size=5000, p=w)]
+    std = drawn.std(axis=0)
     return {
         "ess": effective_sample_size(w) / len(w),
         "top": float(w.max()),
-        "spread": drawn.std(axis=0) / np.maximum(goals.std(axis=0), 1e-12),
-        "std": drawn.std(axis=0),
+        "spread": std / np.maximum(goals.std(axis=0), 1e-12),
+        "std": std,
     }
 
 

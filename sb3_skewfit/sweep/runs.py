@@ -191,13 +191,12 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
         if done is not None:
             return {"status": "skipped", "run_id": spec.run_id, "result": done}
     try:
-        # Finished by the previous holder just before we took the lock?
-        done = read_done_result(run_dir, spec.n_timesteps)
-        if done is not None:
+        # Finished by the previous holder just before we took the lock, or at fewer steps?
+        done = read_result(run_dir)
+        if done is not None and result_steps(done) >= spec.n_timesteps:
             return {"status": "skipped", "run_id": spec.run_id, "result": done}
-        shorter = read_result(run_dir)
-        if shorter is not None:  # finished at fewer steps: extended below, its result kept aside
-            os.replace(os.path.join(run_dir, RESULT_NAME), os.path.join(run_dir, f"result_{result_steps(shorter)}_steps.json"))
+        if done is not None:  # finished at fewer steps: extended below, its result kept aside
+            os.replace(os.path.join(run_dir, RESULT_NAME), os.path.join(run_dir, f"result_{result_steps(done)}_steps.json"))
         checkpoint = newest_checkpoint(run_dir, spec.algo)
         if checkpoint is None:
             resume_from, start_step, steps = None, 0, spec.n_timesteps
