@@ -1,6 +1,6 @@
 """``sb3_skewfit`` command line: ``train`` and ``enjoy`` through rl_zoo3 with the bundled configs,
 ``sweep`` (many ``train`` runs, resumable, locally or on Ray: :mod:`sb3_skewfit.sweep`),
-``record-video`` (an MP4 of a trained pixel agent, observation beside goal), ``oracle`` (the Four
+``record-video`` (an MP4 of a trained agent, observation beside goal), ``oracle`` (the Four
 Rooms entropy experiment of App. C.2) and ``plot`` (learning curves).
 
 ``sb3_skewfit train --algo sac --env SkewFit/FourRooms-v0 [--variant mle] [rl_zoo3 flags...]``
@@ -221,7 +221,8 @@ def cmd_enjoy(argv: list[str]) -> None:
 def cmd_record_video(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(
         prog="sb3_skewfit record-video",
-        description="Write an MP4 of a trained pixel agent: each frame is the observation beside its goal image.",
+        description="Write an MP4 of a trained agent (from pixels, or on the state of a MuJoCo scene): each frame is the "
+        "observation beside its goal image.",
     )
     parser.add_argument("--algo", default=DEFAULT_ALGO)
     parser.add_argument("--env", default="SkewFit/VisualDoor-v0")
@@ -248,7 +249,6 @@ def cmd_record_video(argv: list[str]) -> None:
     from rl_zoo3.utils import EnvironmentName, get_model_path
 
     from sb3_skewfit.evaluation import DEFAULT_METRICS
-    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.video import record_video, save_last_frames
 
     env_kwargs: dict[str, Any] = parse_store_dict(args.env_kwargs) or {}
@@ -266,9 +266,6 @@ def cmd_record_video(argv: list[str]) -> None:
         raise CLIError(
             str(e).strip().splitlines()[0] if str(e).strip() else f"no trained {args.algo} model for {args.env}"
         ) from None
-    vae_path = find_vae_checkpoint(model_path, required=False)
-    if vae_path is None:
-        raise CLIError(f"no VAE checkpoint (vae.pt or <model>_vae.pt) beside {model_path}: the policy needs its VAE")
     output = args.output or os.path.join(log_path, "videos", f"{name_prefix}.mp4")
     result = record_video(
         model_path,
@@ -280,7 +277,6 @@ def cmd_record_video(argv: list[str]) -> None:
         scale=args.scale,
         fps=args.fps,
         seed=args.seed,
-        vae_path=vae_path,
     )
     metrics = ", ".join(
         f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"

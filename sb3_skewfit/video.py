@@ -1,16 +1,24 @@
-"""Videos of a trained latent-goal agent: each frame is the observation beside its goal image.
+"""Videos of a trained goal-conditioned agent: each frame is the observation beside its goal image.
 
-:func:`record_video` loads a model trained from pixels (an rl_zoo3 run folder: the model zip and
-the VAE saved with it, ``<model>_vae.pt`` beside a checkpoint or the run's ``vae.pt``), runs
-episodes on the image env through a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv` with that VAE
-and the deterministic policy, and writes an MP4 (``cv2.VideoWriter``, ``mp4v``). Where OpenCV
-cannot write it, the frames go to a folder of PNG files instead. Frames are written as they are
-produced, so long videos need no more memory than one frame.
+:func:`record_video` loads a trained model (an rl_zoo3 run folder's model zip) and runs episodes
+with the deterministic policy:
+
+- a model trained from pixels acts on latents: the image env goes through a
+  :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv` with the VAE saved with the model
+  (``<model>_vae.pt`` beside a checkpoint, or the run's ``vae.pt``);
+- a model trained on the true state (SAC + HER, or Skew-Fit with a state density model) acts on
+  the state env, which an :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper` images for the
+  video (the scene and the goal state); no VAE is needed.
+
+It writes an MP4 (``cv2.VideoWriter``, ``mp4v``). Where OpenCV cannot write it, the frames go to a
+folder of PNG files instead. Frames are written as they are produced, so long videos need no more
+memory than one frame.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Generator
 from typing import Any, cast
 
 import numpy as np
@@ -80,6 +88,89 @@ class FrameWriter:
         self.close()
 
 
+def is_image_goal_space(space: Any) -> bool:
+    """Whether ``space`` is a Dict goal space whose observations are HWC uint8 images."""
+    from gymnasium import spaces
+
+    if not isinstance(space, spaces.Dict) or "observation" not in space.spaces:
+        return False
+    observation = space["observation"]
+    return isinstance(observation, spaces.Box) and len(observation.shape) == 3 and observation.dtype == np.uint8
+
+
+# One item per recorded frame: (observation image, goal image, the episode's final metrics on its
+# last frame, else None).
+Frames = Generator[tuple[np.ndarray, np.ndarray, "dict[str, float] | None"], None, None]
+
+
+def _final_metrics(info: dict[str, Any]) -> dict[str, float]:
+    """The env's true-state metrics in a final step's info (e.g. angle_difference, App. D)."""
+    return {k: float(v) for k, v in info.items() if isinstance(v, (float, np.floating)) and not k.startswith("state_")}
+
+
+def _latent_agent_frames(venv: Any, model_path: str, algo: str, seed: int, vae_path: str | None) -> Frames:
+    """Frames of a pixel-trained model acting on latents of the image env ``venv``."""
+    from rl_zoo3 import ALGOS
+
+    from sb3_skewfit.vae import ConvVAE
+    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint, load_vae
+    from sb3_skewfit.vec_env import LatentGoalVecEnv
+
+    vae, _ = load_vae(vae_path or find_vae_checkpoint(model_path), device="cpu")
+    # A pixel model's VAE: a ConvVAE.
+    env = LatentGoalVecEnv(venv, latent_dim=vae.latent_dim, vae=cast(ConvVAE, vae), device="cpu", seed=seed)
+    try:
+        # The policy only: a small buffer instead of the training one (its frames are not needed).
+        model = ALGOS[algo].load(model_path, env=env, device="cpu", custom_objects={"buffer_size": 1000, "learning_starts": 0})
+        obs = env.reset()
+        while True:
+            assert env.frames is not None and env.goal_frames is not None
+            yield env.frames[0], env.goal_frames[0], None
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, dones, infos = env.step(action)
+            if dones[0]:
+                frames = infos[0]["frames"]
+                yield frames["next"], frames["goal"], _final_metrics(infos[0])  # the episode's last state
+    finally:
+        env.close()
+
+
+def _state_agent_frames(env_id: str, env_kwargs: dict[str, Any], model_path: str, algo: str, seed: int) -> Frames:
+    """Frames of a state-trained model: it acts on the state env's vectors, an ImageGoalWrapper
+    renders the scene and the goal state."""
+    import gymnasium as gym
+    from rl_zoo3 import ALGOS
+
+    from sb3_skewfit.envs.image_goal import ImageGoalWrapper
+
+    env = gym.make(env_id, **env_kwargs)
+    try:
+        imaged = ImageGoalWrapper(env)
+    except TypeError as e:
+        env.close()
+        raise TypeError(f"record-video images MuJoCo scenes; {env_id} is not one ({e})") from None
+    try:
+        # Only the policy acts: load it without the run's (HER / Skew-Fit) replay buffer.
+        no_buffer: dict[str, Any] = {
+            "replay_buffer_class": None,
+            "replay_buffer_kwargs": {},
+            "buffer_size": 1,
+            "learning_starts": 0,
+        }
+        model = ALGOS[algo].load(model_path, device="cpu", custom_objects=no_buffer)
+        images, info = imaged.reset(seed=seed)
+        while True:
+            yield images["observation"], images["desired_goal"], None
+            state = {key: info[f"state_{key}"] for key in ("observation", "achieved_goal", "desired_goal")}
+            action, _ = model.predict(state, deterministic=True)
+            images, _, terminated, truncated, info = imaged.step(action)
+            if terminated or truncated:
+                yield images["observation"], images["desired_goal"], _final_metrics(info)
+                images, info = imaged.reset()
+    finally:
+        imaged.close()
+
+
 def record_video(
     model_path: str,
     env_id: str,
@@ -95,7 +186,9 @@ def record_video(
     """Run ``n_episodes`` with the deterministic policy and write them as one video.
 
     :param model_path: the model zip
-    :param env_id: the image goal env id (e.g. ``SkewFit/VisualDoor-v0``)
+    :param env_id: the env the model was trained on: an image goal env (e.g.
+        ``SkewFit/VisualDoor-v0``; the model acts on latents) or a state goal env of a MuJoCo scene
+        (e.g. ``SkewFit/Pusher-v0``; imaged for the video)
     :param out_path: the ``.mp4`` to write
     :param algo: the rl_zoo3 algorithm name of the model
     :param n_episodes: episodes to record
@@ -103,7 +196,8 @@ def record_video(
     :param scale: upscaling factor of the 48x48 frames
     :param fps: frames per second
     :param seed: seed of the env
-    :param vae_path: the VAE checkpoint; None finds the one saved with the model
+    :param vae_path: the VAE checkpoint of a pixel model; None finds the one saved with the model
+        (state models need none)
     :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}],
         "last_frames": [the last frame of each episode, observation beside goal]}``
     """
@@ -111,9 +205,6 @@ def record_video(
     from stable_baselines3.common.env_util import make_vec_env
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
-    from sb3_skewfit.vae import ConvVAE
-    from sb3_skewfit.vae.checkpoint import find_vae_checkpoint, load_vae
-    from sb3_skewfit.vec_env import LatentGoalVecEnv
 
     if int(n_episodes) < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
@@ -123,39 +214,37 @@ def record_video(
         raise FileNotFoundError(f"model {model_path} does not exist")
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}: use one of {sorted(ALGOS)}")
-    vae, _ = load_vae(vae_path or find_vae_checkpoint(model_path), device="cpu")
     venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
-    # A pixel model's VAE: a ConvVAE.
-    env = LatentGoalVecEnv(venv, latent_dim=vae.latent_dim, vae=cast(ConvVAE, vae), device="cpu", seed=seed)
-    # The policy only: a small buffer instead of the training one (its frames are not needed).
-    model = ALGOS[algo].load(model_path, env=env, device="cpu", custom_objects={"buffer_size": 1000, "learning_starts": 0})
+    if is_image_goal_space(venv.observation_space):
+        frames = _latent_agent_frames(venv, model_path, algo, seed, vae_path)
+    else:
+        venv.close()
+        frames = _state_agent_frames(env_id, dict(env_kwargs or {}), model_path, algo, seed)
     episodes: list[dict[str, Any]] = []
     last_frames: list[np.ndarray] = []
-    obs = env.reset()
     length = 0
-    with FrameWriter(out_path, fps=fps) as writer:
-        while len(episodes) < n_episodes:
-            assert env.frames is not None and env.goal_frames is not None
-            writer.write(side_by_side(env.frames[0], env.goal_frames[0], scale))
-            action, _ = model.predict(obs, deterministic=True)
-            obs, _, dones, infos = env.step(action)
-            length += 1
-            if dones[0]:
-                frames = infos[0]["frames"]
-                last_frames.append(side_by_side(frames["next"], frames["goal"], scale))  # the episode's last state
-                writer.write(last_frames[-1])
-                # The env's final true-state metrics (e.g. angle_difference, App. D).
-                metrics = {k: float(v) for k, v in infos[0].items() if isinstance(v, (float, np.floating))}
+    try:
+        with FrameWriter(out_path, fps=fps) as writer:
+            for observation, goal, metrics in frames:
+                frame = side_by_side(observation, goal, scale)
+                writer.write(frame)
+                if metrics is None:
+                    length += 1  # a step follows every frame but an episode's last
+                    continue
+                last_frames.append(frame)
                 episodes.append({"length": length, **metrics})
                 length = 0
-        result = {
-            "path": writer.path,
-            "kind": writer.kind,
-            "n_frames": writer.n_frames,
-            "episodes": episodes,
-            "last_frames": last_frames,
-        }
-    env.close()
+                if len(episodes) == n_episodes:
+                    break
+            result = {
+                "path": writer.path,
+                "kind": writer.kind,
+                "n_frames": writer.n_frames,
+                "episodes": episodes,
+                "last_frames": last_frames,
+            }
+    finally:
+        frames.close()
     return result
 
 

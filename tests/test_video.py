@@ -1,4 +1,4 @@
-"""``sb3_skewfit record-video``: an MP4 of a trained pixel agent, observation beside goal."""
+"""``sb3_skewfit record-video``: an MP4 of a trained agent (pixels or state), observation beside goal."""
 
 import os
 import sys
@@ -48,6 +48,52 @@ def test_record_video_of_a_trained_run(tmp_path):
     assert result.returncode == 0, result.stderr[-3000:]
     videos = tmp_path / "logs" / "sac" / "SkewFit-VisualDoor-v0_1" / "videos"
     assert [p.suffix for p in videos.iterdir()] == [".mp4"]
+
+
+def test_record_video_of_a_state_skewfit_run(tmp_path):
+    # State Skew-Fit (an MLP VAE over the achieved goals, exploration goals from p_skewed): the
+    # policy acts on the state; the video images the scene and the goal state.
+    env_id = "SkewFit/Pusher-v0"
+    vae = "vae_kwargs=dict(hidden_sizes=[16, 16]), entropy_samples=100"
+    args = ["train", "--env", env_id, "-n", "200", "-f", "logs", "--eval-freq", "-1", "--verbose", "0"]
+    args += ["--final-eval-episodes", "1", "--num-threads", "1", "-params", "policy_kwargs:dict(net_arch=[16,16])"]
+    args += ["learning_starts:100", "batch_size:32", "gradient_steps:1"]
+    schedule = "schedule=[dict(until=None, every=100, batches=3)]"
+    args += [f"callback:[{{'sb3_skewfit.callbacks.VAETrainingCallback': dict({schedule}, {vae})}}]"]
+    result = run_cli(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (tmp_path / "logs" / "sac" / "SkewFit-Pusher-v0_1" / "vae.pt").is_file()  # a state Skew-Fit run
+    out, sheet = tmp_path / "pusher.mp4", tmp_path / "last.png"
+    args = ["record-video", "--env", env_id, "-f", "logs", "-n", "2", "--scale", "2", "-o", str(out)]
+    args += ["--last-frames", str(sheet)]
+    result = run_cli(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    steps = 50  # the pusher's time limit
+    assert f"wrote {2 * (steps + 1)} frames of 2 episodes" in result.stdout
+    assert "puck_distance" in result.stdout and "state_reward" not in result.stdout
+    capture = cv2.VideoCapture(str(out))
+    assert int(capture.get(cv2.CAP_PROP_FRAME_COUNT)) == 2 * (steps + 1)
+    frames = []
+    for _ in range(2):
+        ok, frame = capture.read()
+        assert ok and frame.shape == (48 * 2, (48 + 2 + 48) * 2, 3)
+        frames.append(frame)
+    capture.release()
+    observation, goal = frames[0][:, : 48 * 2], frames[0][:, 50 * 2 :]
+    assert observation.std() > 5 and goal.std() > 5  # rendered scenes, not blank frames
+    assert np.abs(observation.astype(int) - goal.astype(int)).mean() > 0.5  # the goal state is not the start
+    assert cv2.imread(str(sheet)) is not None
+
+
+def test_record_video_of_a_scene_less_env_is_one_line(tmp_path):
+    # Four Rooms is not a MuJoCo scene: nothing to image.
+    args = ["train", "--env", "SkewFit/FourRooms-v0", "--variant", "her", "-n", "100", "-f", "logs"]
+    args += ["--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "1", "-params", "learning_starts:50"]
+    result = run_cli(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    result = run_cli(["record-video", "--env", "SkewFit/FourRooms-v0", "-f", "logs"], tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert "record-video images MuJoCo scenes; SkewFit/FourRooms-v0 is not one" in result.stderr
 
 
 def test_record_video_without_a_run_is_one_line(tmp_path):
