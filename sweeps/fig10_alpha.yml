@@ -5,6 +5,7 @@
 # n_timesteps 30000 is ~21 core-hours for the 15 runs. On a Ray cluster, gpus_per_run: 1 puts each
 # run on a GPU.
 #   sb3_skewfit sweep sweeps/fig10_alpha.yml [--ray-address auto]
+#   sb3_skewfit sweep sweeps/fig10_alpha.yml --envs SkewFit/VisualDoor-v0 --seeds 0 --overrides alpha-1 -n 30000   # one point
 name: fig10_alpha
 algos: [sac]
 envs: [SkewFit/VisualDoor-v0, SkewFit/VisualPusher-v0]

@@ -59,6 +59,17 @@ def test_sweep_file_gives_every_combination(tmp_path):
     assert resumed[resumed.index("-i") + 1] == "m.zip" and resumed[resumed.index("-n") + 1] == "200"
 
 
+def test_overrides_flag_selects_points_of_a_sweep(tmp_path):
+    path = tiny_sweep(tmp_path, overrides={"alpha0": ["gamma:0.9"], "alpha-1": [], "alpha-0.5": []})
+    result = run_cli(["sweep", str(path), "--overrides", "alpha-1", "alpha0", "--dry-run"], tmp_path)
+    assert result.returncode == 0, result.stderr
+    listed = [line.split(":")[0] for line in result.stdout.splitlines()]
+    assert listed == [f"sac_SkewFit-FourRooms-v0_{v}_{o}_seed0" for v in ("default", "mle") for o in ("alpha-1", "alpha0")]
+    result = run_cli(["sweep", str(path), "--overrides", "alpha-2", "--dry-run"], tmp_path)
+    assert result.returncode == 2 and result.stderr.strip().count("\n") == 0
+    assert "no override named 'alpha-2' (this sweep has ['alpha-0.5', 'alpha-1', 'alpha0'])" in result.stderr
+
+
 @pytest.mark.parametrize(
     "change, message",
     [

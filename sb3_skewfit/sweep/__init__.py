@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--envs", nargs="+", default=None)
     parser.add_argument("--variants", nargs="+", default=None, help="config variants; 'default' is the env id's entry")
     parser.add_argument("--seeds", nargs="+", type=int, default=None)
+    parser.add_argument(
+        "--overrides", nargs="+", default=None, help="run (or report) only these overrides of the sweep file, by name"
+    )
     parser.add_argument("-n", "--n-timesteps", type=int, default=None)
     parser.add_argument("--save-freq", type=int, default=None, help="steps between checkpoint sets (resume points)")
     parser.add_argument("--jobs", type=int, default=None, help="local runs at a time (default: the cores)")
@@ -111,6 +114,8 @@ def main(argv: list[str] | None = None) -> None:
         if args.out is None:
             raise SweepError("give a sweep file or --out FOLDER (and --algos/--envs/--variants/--seeds/-n)")
         sweep = Sweep(**{k: v for k, v in flags.items() if v is not None})
+    if args.overrides is not None:
+        sweep.select_overrides(args.overrides)
     if args.jobs is not None and args.jobs < 1:
         raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
     if args.report:

@@ -150,6 +150,19 @@ class Sweep:
             data["out"] = os.path.join("logs", "sweeps", data.get("name") or os.path.splitext(os.path.basename(path))[0])
         return cls(**data)
 
+    def select_overrides(self, names: list[str]) -> None:
+        """Keep only the overrides ``names`` (in that order), e.g. one point of an alpha sweep.
+
+        :param names: override names of this sweep
+        :raises SweepError: for a name the sweep does not have
+        """
+        unknown = [n for n in names if n not in self.overrides]
+        if unknown:
+            raise SweepError(
+                f"sweep: no override named {', '.join(map(repr, unknown))} (this sweep has {sorted(self.overrides)})"
+            )
+        self.overrides = {n: self.overrides[n] for n in dict.fromkeys(names)}
+
     def runs(self) -> list[RunSpec]:
         """Every run, seed-major: a sweep stopped half-way has comparable seeds of every method."""
         return [
