@@ -13,10 +13,19 @@ With ``--steps-to-target`` it reads the sweep's report (``<sweep>/report/evaluat
 evaluation and the first evaluation step from which the metric stays at or below the target
 (door 0.05 rad, pusher 0.04 m, pickup 0.01 m).
 
+With ``--by-goal-height`` (Pickup runs) it plays ``--episodes`` seeded evaluation episodes of each
+run's final model (or of ``--model``, any SkewFit/Pickup-v0 model zip, e.g. a checkpoint of a run
+in progress) and splits the final object distance by the
+goal's height above the table: on the ground, and the air goals in three bands. For each band it
+prints the episodes, the mean and median distance, the misses (over twice the 0.01 m target), the
+share of episodes that end with the cube held, and the mean error of the cube's final height.
+
 Usage: python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references \\
     --runs sac_SkewFit-Door-v0_her_default_seed0 sac_SkewFit-Pusher-v0_her_default_seed0 \\
     --episodes 4 --out docs/state_references.png
        python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references --steps-to-target
+       python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_skewfit_long --by-goal-height \\
+    --runs sac_SkewFit-Pickup-v0_default_default_seed0 --episodes 100
 """
 
 from __future__ import annotations
@@ -102,6 +111,58 @@ def play(
     return firsts, lasts, finals
 
 
+# Bands of the pickup goal's height above the cube's rest height (m): on the ground (a released
+# cube), then the air goals (3 cm up to the top of the goal box) in three bands.
+HEIGHT_BANDS = [("ground", -np.inf, 0.01), ("air, 0.03-0.06 m", 0.01, 0.06), ("air, 0.06-0.09 m", 0.06, 0.09)]
+HEIGHT_BANDS.append(("air, 0.09 m and up", 0.09, np.inf))
+
+
+def by_goal_height(model_path: str, env_id: str, episodes: int) -> list[str]:
+    """Markdown rows: the pickup's final object distance per band of goal height (HEIGHT_BANDS)."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    import sb3_skewfit.envs  # noqa: F401
+
+    env = gym.make(env_id)
+    rest = env.unwrapped.rest_height  # type: ignore[attr-defined]
+    no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
+    model = SAC.load(model_path, device="cpu", custom_objects=no_buffer)
+    goal_height, distance, held, height_error = [], [], [], []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=10_000 + i)
+        goal = obs["desired_goal"].copy()  # (hand y, z, cube y, z)
+        done = False
+        while not done:
+            obs, _, terminated, truncated, info = env.step(model.predict(obs, deterministic=True)[0])
+            done = terminated or truncated
+        goal_height.append(goal[3] - rest)
+        distance.append(float(info["object_distance"]))
+        held.append(bool(info["grasped"]))
+        height_error.append(float(obs["achieved_goal"][3] - goal[3]))
+    env.close()
+    h, d, g, e = (np.asarray(x, dtype=np.float64) for x in (goal_height, distance, held, height_error))
+    rows = []
+    for name, low, high in HEIGHT_BANDS:
+        m = (h >= low) & (h < high)
+        if not m.any():
+            continue
+        cells = [
+            name,
+            f"{m.sum()}",
+            f"{d[m].mean():.4f}",
+            f"{np.median(d[m]):.4f}",
+            f"{(d[m] > 2 * TARGET['object_distance']).sum()}",
+            f"{g[m].mean():.2f}",
+            f"{e[m].mean():+.3f}",
+        ]
+        rows.append("| " + " | ".join(cells) + " |")
+    rows.append(
+        f"| all | {len(d)} | {d.mean():.4f} | {np.median(d):.4f} | {(d > 0.02).sum()} | {g.mean():.2f} | {e.mean():+.3f} |"
+    )
+    return rows
+
+
 def main(argv: list[str] | None = None) -> None:
     import matplotlib
 
@@ -112,12 +173,26 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--sweep", default="logs/sweeps/state_references", help="the sweep folder")
     parser.add_argument("--runs", nargs="+", default=[], help="run ids of the sweep (folders under <sweep>/runs)")
     parser.add_argument("--steps-to-target", action="store_true", help="print the curves and the steps to the targets")
+    parser.add_argument(
+        "--by-goal-height", action="store_true", help="Pickup runs: the final object distance per band of goal height"
+    )
+    parser.add_argument("--model", default=None, help="with --by-goal-height: a SkewFit/Pickup-v0 model zip instead of --runs")
     parser.add_argument("--episodes", type=int, default=4)
     parser.add_argument("--size", type=int, default=160, help="frame width and height in pixels")
     parser.add_argument("--out", default="docs/state_references.png")
     args = parser.parse_args(argv)
     if args.steps_to_target:
         steps_to_target(args.sweep)
+        return
+    header = [
+        "| goal | episodes | mean (m) | median (m) | over 0.02 m | cube held at the end | height error (m) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    if args.model is not None:
+        if not args.by_goal_height or args.runs:
+            raise SystemExit("--model goes with --by-goal-height, instead of --runs")
+        print(f"{args.model}, {args.episodes} episodes: final object distance by goal height\n")
+        print("\n".join([*header, *by_goal_height(args.model, "SkewFit/Pickup-v0", args.episodes)]))
         return
     if not args.runs:
         raise SystemExit("name the runs to draw with --runs RUN_ID ... (folders under <sweep>/runs)")
@@ -138,10 +213,18 @@ def main(argv: list[str] | None = None) -> None:
             raise SystemExit(f"run {run_id!r} is on {spec['env']}, not a tabletop scene with a task metric")
         name = spec["env"].replace("/", "-")
         model = os.path.join(experiment_folders(run_dir, spec["algo"])[-1], f"{name}.zip")
+        if args.by_goal_height:
+            if metric != "object_distance":
+                raise SystemExit(f"--by-goal-height splits Pickup runs; {run_id!r} is on {spec['env']}")
+            print(f"\n{run_id}, {args.episodes} episodes: final object distance by goal height\n")
+            print("\n".join([*header, *by_goal_height(model, spec["env"], args.episodes)]))
+            continue
         firsts, lasts, finals = play(model, spec["env"], metric, args.episodes, args.size)
         print(f"{run_id}: final {metric} over {args.episodes} episodes: mean {np.mean(finals):.4f} {UNIT[metric]}")
         rows.append((run_id, metric, firsts, lasts, finals))
 
+    if args.by_goal_height:
+        return
     fig, axes = plt.subplots(len(rows), 2 * args.episodes, figsize=(2 * args.episodes * 1.6, len(rows) * 1.9), squeeze=False)
     for r, (run_id, metric, firsts, lasts, finals) in enumerate(rows):
         for e in range(args.episodes):
