@@ -102,6 +102,13 @@ def test_bundled_configs_are_installed():
     assert default["env_kwargs"] == {"reward_type": "dense"} and metric["env_kwargs"] == {"reward_type": "metric"}
     rest = ("env_kwargs", "n_timesteps")
     assert {k: v for k, v in metric.items() if k not in rest} == {k: v for k, v in default.items() if k not in rest}
+    # The state pickup: #alpha-2 changes only the skew (alpha, its cap) and the budget.
+    skew, default = sac["SkewFit/Pickup-v0#alpha-2"], sac["SkewFit/Pickup-v0"]
+    assert default["replay_buffer_kwargs"]["alpha"] == -1.0 and default["replay_buffer_kwargs"]["max_weight_ratio"] == 10
+    changed = {"alpha": -2.0, "max_weight_ratio": 100}
+    assert skew["replay_buffer_kwargs"] == {**default["replay_buffer_kwargs"], **changed}
+    rest = ("replay_buffer_kwargs", "n_timesteps")
+    assert {k: v for k, v in skew.items() if k not in rest} == {k: v for k, v in default.items() if k not in rest}
 
 
 @pytest.mark.parametrize(

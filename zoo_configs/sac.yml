@@ -302,6 +302,17 @@ SkewFit/Pickup-v0: &pickup_state
   # the end; final object distance 0.013 against 0.021 m truncated / not, seed 0).
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
+SkewFit/Pickup-v0#alpha-2:
+  <<: *pickup_state
+  # The state Skew-Fit pickup that meets the 0.01 m target: deviation, alpha = -2 (Table 3: -1) and
+  # p_skewed capped at 100x the uniform share (the env id entry: 10x). With the entry's skew the
+  # buffer never held the cube above 8 cm in 120K steps (the env's goals: 29% above 9 cm, where all
+  # its misses were); with this skew 3-8% of the stored states hold it above 9 cm. 3 seeds at 60K:
+  # 0.003 +- 0.001 m against the entry's 0.017 +- 0.009 (benchmarks/RESULTS.md, "State Skew-Fit on
+  # Pusher and Pickup").
+  n_timesteps: 60000
+  replay_buffer_kwargs: {<<: *state_buffer, alpha: -2.0, max_weight_ratio: 100}
+
 SkewFit/Pickup-v0#her: &pickup_state_her
   <<: *pickup_state
   replay_buffer_class: HerReplayBuffer
