@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from typing import Any
 
 import numpy as np
 
@@ -84,19 +85,24 @@ def steps_to_target(sweep: str) -> None:
         print(f"| {run_id} | {cells} | {f'{held:,}' if held is not None else 'not reached'} |")
 
 
+def load_policy(model_path: str) -> Any:
+    """A SAC model for acting only: loaded without the run's (HER / Skew-Fit) replay buffer."""
+    from stable_baselines3 import SAC
+
+    no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
+    return SAC.load(model_path, device="cpu", custom_objects=no_buffer)
+
+
 def play(
     model_path: str, env_id: str, metric: str, episodes: int, size: int
 ) -> tuple[list[np.ndarray], list[np.ndarray], list[float]]:
     """First frames, last frames and final metrics of ``episodes`` seeded evaluation episodes."""
     import gymnasium as gym
-    from stable_baselines3 import SAC
 
     import sb3_skewfit.envs  # noqa: F401
 
     env = gym.make(env_id, render_mode="rgb_array", render_size=(size, size))
-    # Only the policy acts here: load it without the run's (HER / Skew-Fit) replay buffer.
-    no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
-    model = SAC.load(model_path, device="cpu", custom_objects=no_buffer)
+    model = load_policy(model_path)
     firsts, lasts, finals = [], [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=10_000 + i)
@@ -113,21 +119,23 @@ def play(
 
 # Bands of the pickup goal's height above the cube's rest height (m): on the ground (a released
 # cube), then the air goals (3 cm up to the top of the goal box) in three bands.
-HEIGHT_BANDS = [("ground", -np.inf, 0.01), ("air, 0.03-0.06 m", 0.01, 0.06), ("air, 0.06-0.09 m", 0.06, 0.09)]
-HEIGHT_BANDS.append(("air, 0.09 m and up", 0.09, np.inf))
+HEIGHT_BANDS = [
+    ("ground", -np.inf, 0.01),
+    ("air, 0.03-0.06 m", 0.01, 0.06),
+    ("air, 0.06-0.09 m", 0.06, 0.09),
+    ("air, 0.09 m and up", 0.09, np.inf),
+]
 
 
 def by_goal_height(model_path: str, env_id: str, episodes: int) -> list[str]:
-    """Markdown rows: the pickup's final object distance per band of goal height (HEIGHT_BANDS)."""
+    """A markdown table: the pickup's final object distance per band of goal height (HEIGHT_BANDS)."""
     import gymnasium as gym
-    from stable_baselines3 import SAC
 
     import sb3_skewfit.envs  # noqa: F401
 
     env = gym.make(env_id)
     rest = env.unwrapped.rest_height  # type: ignore[attr-defined]
-    no_buffer = {"replay_buffer_class": None, "replay_buffer_kwargs": {}, "buffer_size": 1}
-    model = SAC.load(model_path, device="cpu", custom_objects=no_buffer)
+    model = load_policy(model_path)
     goal_height, distance, held, height_error = [], [], [], []
     for i in range(episodes):
         obs, _ = env.reset(seed=10_000 + i)
@@ -142,24 +150,17 @@ def by_goal_height(model_path: str, env_id: str, episodes: int) -> list[str]:
         height_error.append(float(obs["achieved_goal"][3] - goal[3]))
     env.close()
     h, d, g, e = (np.asarray(x, dtype=np.float64) for x in (goal_height, distance, held, height_error))
-    rows = []
-    for name, low, high in HEIGHT_BANDS:
-        m = (h >= low) & (h < high)
-        if not m.any():
-            continue
-        cells = [
-            name,
-            f"{m.sum()}",
-            f"{d[m].mean():.4f}",
-            f"{np.median(d[m]):.4f}",
-            f"{(d[m] > 2 * TARGET['object_distance']).sum()}",
-            f"{g[m].mean():.2f}",
-            f"{e[m].mean():+.3f}",
-        ]
-        rows.append("| " + " | ".join(cells) + " |")
-    rows.append(
-        f"| all | {len(d)} | {d.mean():.4f} | {np.median(d):.4f} | {(d > 0.02).sum()} | {g.mean():.2f} | {e.mean():+.3f} |"
-    )
+    miss = 2 * TARGET["object_distance"]
+    rows = [
+        f"| goal | episodes | mean (m) | median (m) | over {miss:.2f} m | cube held at the end | height error (m) |",
+        "|---|---:|---:|---:|---:|---:|---:|",
+    ]
+    bands = [(name, (h >= low) & (h < high)) for name, low, high in HEIGHT_BANDS]
+    for name, m in [*bands, ("all", np.ones_like(h, dtype=bool))]:
+        if m.any():
+            cells = [name, f"{m.sum()}", f"{d[m].mean():.4f}", f"{np.median(d[m]):.4f}", f"{(d[m] > miss).sum()}"]
+            cells += [f"{g[m].mean():.2f}", f"{e[m].mean():+.3f}"]
+            rows.append("| " + " | ".join(cells) + " |")
     return rows
 
 
@@ -184,15 +185,11 @@ def main(argv: list[str] | None = None) -> None:
     if args.steps_to_target:
         steps_to_target(args.sweep)
         return
-    header = [
-        "| goal | episodes | mean (m) | median (m) | over 0.02 m | cube held at the end | height error (m) |",
-        "|---|---:|---:|---:|---:|---:|---:|",
-    ]
     if args.model is not None:
         if not args.by_goal_height or args.runs:
             raise SystemExit("--model goes with --by-goal-height, instead of --runs")
         print(f"{args.model}, {args.episodes} episodes: final object distance by goal height\n")
-        print("\n".join([*header, *by_goal_height(args.model, "SkewFit/Pickup-v0", args.episodes)]))
+        print("\n".join(by_goal_height(args.model, "SkewFit/Pickup-v0", args.episodes)))
         return
     if not args.runs:
         raise SystemExit("name the runs to draw with --runs RUN_ID ... (folders under <sweep>/runs)")
@@ -217,7 +214,7 @@ def main(argv: list[str] | None = None) -> None:
             if metric != "object_distance":
                 raise SystemExit(f"--by-goal-height splits Pickup runs; {run_id!r} is on {spec['env']}")
             print(f"\n{run_id}, {args.episodes} episodes: final object distance by goal height\n")
-            print("\n".join([*header, *by_goal_height(model, spec["env"], args.episodes)]))
+            print("\n".join(by_goal_height(model, spec["env"], args.episodes)))
             continue
         firsts, lasts, finals = play(model, spec["env"], metric, args.episodes, args.size)
         print(f"{run_id}: final {metric} over {args.episodes} episodes: mean {np.mean(finals):.4f} {UNIT[metric]}")

@@ -88,16 +88,6 @@ class FrameWriter:
         self.close()
 
 
-def is_image_goal_space(space: Any) -> bool:
-    """Whether ``space`` is a Dict goal space whose observations are HWC uint8 images."""
-    from gymnasium import spaces
-
-    if not isinstance(space, spaces.Dict) or "observation" not in space.spaces:
-        return False
-    observation = space["observation"]
-    return isinstance(observation, spaces.Box) and len(observation.shape) == 3 and observation.dtype == np.uint8
-
-
 # One item per recorded frame: (observation image, goal image, the episode's final metrics on its
 # last frame, else None).
 Frames = Generator[tuple[np.ndarray, np.ndarray, "dict[str, float] | None"], None, None]
@@ -135,15 +125,13 @@ def _latent_agent_frames(venv: Any, model_path: str, algo: str, seed: int, vae_p
         env.close()
 
 
-def _state_agent_frames(env_id: str, env_kwargs: dict[str, Any], model_path: str, algo: str, seed: int) -> Frames:
-    """Frames of a state-trained model: it acts on the state env's vectors, an ImageGoalWrapper
-    renders the scene and the goal state."""
-    import gymnasium as gym
+def _state_agent_frames(env: Any, env_id: str, model_path: str, algo: str, seed: int) -> Frames:
+    """Frames of a state-trained model: it acts on the vectors of the state env ``env``, an
+    ImageGoalWrapper renders the scene and the goal state."""
     from rl_zoo3 import ALGOS
 
     from sb3_skewfit.envs.image_goal import ImageGoalWrapper
 
-    env = gym.make(env_id, **env_kwargs)
     try:
         imaged = ImageGoalWrapper(env)
     except TypeError as e:
@@ -201,10 +189,12 @@ def record_video(
     :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}],
         "last_frames": [the last frame of each episode, observation beside goal]}``
     """
+    import gymnasium as gym
     from rl_zoo3 import ALGOS
-    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
+    from sb3_skewfit.buffers.storage import is_frame_space
 
     if int(n_episodes) < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
@@ -214,12 +204,14 @@ def record_video(
         raise FileNotFoundError(f"model {model_path} does not exist")
     if algo not in ALGOS:
         raise ValueError(f"unknown algo {algo!r}: use one of {sorted(ALGOS)}")
-    venv = make_vec_env(env_id, n_envs=1, seed=seed, env_kwargs=env_kwargs)
-    if is_image_goal_space(venv.observation_space):
+    env = gym.make(env_id, **(env_kwargs or {}))
+    space = env.observation_space
+    if isinstance(space, gym.spaces.Dict) and "observation" in space.spaces and is_frame_space(space["observation"]):
+        venv = DummyVecEnv([lambda: env])
+        venv.seed(seed)
         frames = _latent_agent_frames(venv, model_path, algo, seed, vae_path)
     else:
-        venv.close()
-        frames = _state_agent_frames(env_id, dict(env_kwargs or {}), model_path, algo, seed)
+        frames = _state_agent_frames(env, env_id, model_path, algo, seed)
     episodes: list[dict[str, Any]] = []
     last_frames: list[np.ndarray] = []
     length = 0
