@@ -31,6 +31,7 @@ import argparse
 import os
 import platform
 import time
+from collections.abc import Callable
 from typing import Any
 
 import torch as th
@@ -49,14 +50,40 @@ def zoo_entry() -> dict[str, Any]:
         return yaml.safe_load(f)[ENV_ID]
 
 
-#: The options compared: torch threads, and Adam's fused kernel for SAC's actor and critic
-#: (stock: ``policy_kwargs=dict(optimizer_kwargs=dict(fused=True))``).
+#: The options compared: torch threads, Adam's fused kernel for SAC's actor and critic (stock:
+#: ``policy_kwargs=dict(optimizer_kwargs=dict(fused=True))``), and ``torch.compile`` of SAC's
+#: networks (``Module.compile`` on each MLP of the actor, the critic and its target) and of the
+#: refresh's decoder pass (the squared-error function of ``ConvVAE.log_prob``).
 CONFIGS: dict[str, dict[str, Any]] = {
     "1t": {"threads": 1, "fused": False, "label": "1 thread (the sweeps' setting)"},
     "2t": {"threads": 2, "fused": False, "label": "2 threads"},
     "2t-fused": {"threads": 2, "fused": True, "label": "2 threads, fused Adam for SAC"},
     "1t-fused": {"threads": 1, "fused": True, "label": "1 thread, fused Adam for SAC"},
+    "2t-fused-compile": {
+        "threads": 2,
+        "fused": True,
+        "compile": True,
+        "label": "2 threads, fused Adam, torch.compile of SAC's networks and the refresh's decoder",
+    },
 }
+
+
+def compile_networks(model) -> Callable[[], None]:
+    """``torch.compile`` SAC's MLPs in place, and the decoder pass of every later ``ConvVAE.log_prob``;
+    returns the function that makes ``log_prob`` eager again."""
+    from sb3_skewfit.vae.conv import ConvVAE
+
+    actor, critic, target = model.actor, model.critic, model.critic_target
+    for module in (actor.latent_pi, actor.mu, actor.log_std, *critic.q_networks, *target.q_networks):
+        module.compile()
+    eager = ConvVAE._squared_error_fn
+    # Benchmark-only: the package's log_prob stays eager.
+    ConvVAE._squared_error_fn = lambda self, dtype: th.compile(eager(self, dtype))  # type: ignore[method-assign]
+
+    def restore() -> None:
+        ConvVAE._squared_error_fn = eager  # type: ignore[method-assign]
+
+    return restore
 
 
 class _Timer:
@@ -113,6 +140,7 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
             for key in ("buffer_size", "batch_size", "gradient_steps", "train_freq", "learning_rate", "tau", "gamma")
         },
     )
+    restore_eager = compile_networks(model) if config.get("compile") else None
     phases = SCHEDULES[vae_kwargs["schedule"]]["phases"]
     schedule = phases if phase == "mle" else [dict(phases[-1], until=None)]
     vae_cb = VAETrainingCallback(
@@ -130,17 +158,18 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
     marks: dict[str, float] = {}
 
     class WindowStart(BaseCallback):
-        """Marks the window's first step, the one after the VAE callback's first training: the window
-        of ``window`` steps then holds ``window / 500`` VAE trainings and refreshes, the last at its end."""
+        """Marks the window's first step, the one after the VAE callback's first training and SAC's
+        first update (where ``torch.compile`` compiles): the window of ``window`` steps then holds
+        ``window / 500`` VAE trainings and refreshes, the last at its end."""
 
         def _on_step(self) -> bool:
-            if "start" not in marks and self.num_timesteps > learning_starts:
+            if "start" not in marks and self.num_timesteps > learning_starts + 1:
                 marks["start"] = time.perf_counter()
                 marks["history"] = float(len(vae_cb.history))
                 train_timer.armed = sample_timer.armed = True
             return True
 
-    model.learn(learning_starts + window, callback=CallbackList([WindowStart(), vae_cb]))
+    model.learn(learning_starts + 1 + window, callback=CallbackList([WindowStart(), vae_cb]))
     wall = time.perf_counter() - marks["start"]
     history = vae_cb.history[int(marks["history"]) :]
     vae_s = float(sum(h["vae/train_time_s"] for h in history))
@@ -148,6 +177,8 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
     sample_s = sample_timer.seconds
     sac_s = train_timer.seconds - sample_s
     env.close()
+    if restore_eager is not None:
+        restore_eager()
     return {
         "wall_s": wall,
         "steps_per_s": window / wall,
