@@ -28,10 +28,11 @@ Usage: python benchmarks/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import platform
 import time
-from collections.abc import Callable
+from collections.abc import Iterator
 from typing import Any
 
 import torch as th
@@ -68,22 +69,21 @@ CONFIGS: dict[str, dict[str, Any]] = {
 }
 
 
-def compile_networks(model) -> Callable[[], None]:
-    """``torch.compile`` SAC's MLPs in place, and the decoder pass of every later ``ConvVAE.log_prob``;
-    returns the function that makes ``log_prob`` eager again."""
+@contextlib.contextmanager
+def compiled(model) -> Iterator[None]:
+    """``torch.compile`` SAC's MLPs in place, and, inside the block, the decoder pass of every
+    ``ConvVAE.log_prob`` (benchmark-only: the package's ``log_prob`` stays eager)."""
     from sb3_skewfit.vae.conv import ConvVAE
 
     actor, critic, target = model.actor, model.critic, model.critic_target
     for module in (actor.latent_pi, actor.mu, actor.log_std, *critic.q_networks, *target.q_networks):
         module.compile()
     eager = ConvVAE._squared_error_fn
-    # Benchmark-only: the package's log_prob stays eager.
     ConvVAE._squared_error_fn = lambda self, dtype: th.compile(eager(self, dtype))  # type: ignore[method-assign]
-
-    def restore() -> None:
+    try:
+        yield
+    finally:
         ConvVAE._squared_error_fn = eager  # type: ignore[method-assign]
-
-    return restore
 
 
 class _Timer:
@@ -140,7 +140,6 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
             for key in ("buffer_size", "batch_size", "gradient_steps", "train_freq", "learning_rate", "tau", "gamma")
         },
     )
-    restore_eager = compile_networks(model) if config.get("compile") else None
     phases = SCHEDULES[vae_kwargs["schedule"]]["phases"]
     schedule = phases if phase == "mle" else [dict(phases[-1], until=None)]
     vae_cb = VAETrainingCallback(
@@ -169,7 +168,8 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
                 train_timer.armed = sample_timer.armed = True
             return True
 
-    model.learn(learning_starts + 1 + window, callback=CallbackList([WindowStart(), vae_cb]))
+    with compiled(model) if config.get("compile") else contextlib.nullcontext():
+        model.learn(learning_starts + 1 + window, callback=CallbackList([WindowStart(), vae_cb]))
     wall = time.perf_counter() - marks["start"]
     history = vae_cb.history[int(marks["history"]) :]
     vae_s = float(sum(h["vae/train_time_s"] for h in history))
@@ -177,8 +177,6 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
     sample_s = sample_timer.seconds
     sac_s = train_timer.seconds - sample_s
     env.close()
-    if restore_eager is not None:
-        restore_eager()
     return {
         "wall_s": wall,
         "steps_per_s": window / wall,
