@@ -253,6 +253,23 @@ def test_precision_names(monkeypatch):
         MlpVAE(2).log_prob(np.zeros((1, 2), dtype=np.float32), precision="fp16")
 
 
+def test_native_bfloat16_on_cpu_needs_amx(monkeypatch):
+    """'auto' claims CPU bfloat16 only with AMX: AVX-512 BF16 alone runs the decoder slower than float32."""
+    monkeypatch.setattr(torch.backends.mkldnn, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: True, raising=False)
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: False, raising=False)
+    assert precision_module.native_bfloat16("cpu") is False
+    assert precision_module.resolve_precision("auto", "cpu") == torch.float32
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: True)
+    assert precision_module.native_bfloat16("cpu") is True
+    assert precision_module.resolve_precision("auto", "cpu") == torch.bfloat16
+    monkeypatch.setattr(torch.backends.mkldnn, "is_available", lambda: False)
+    assert precision_module.native_bfloat16("cpu") is False
+    monkeypatch.setattr(torch.backends.mkldnn, "is_available", lambda: True)
+    monkeypatch.delattr(torch.cpu, "_is_amx_tile_supported")  # a torch build without the check
+    assert precision_module.native_bfloat16("cpu") is False
+
+
 def test_log_prob_chunks_and_generator():
     model = MlpVAE(2, input_low=-10, input_high=10)
     x = np.random.uniform(-10, 10, size=(10, 2)).astype(np.float32)

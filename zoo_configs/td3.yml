@@ -10,7 +10,7 @@
 # shared choices (C.3, Table 2) where they carry over.
 #
 # Visual tasks: log_prob_precision='auto' runs the decoder pass of the log q estimate (App. C.1) in
-# bfloat16 where the device does so natively (CUDA, CPUs with AMX / AVX-512 BF16), float32 elsewhere.
+# bfloat16 where the device does so natively (CUDA, CPUs with AMX), float32 elsewhere.
 # Not in the paper (a numerical choice): 2.4x faster refreshes, per-state error about 0.03 nats against
 # the 1.4-1.8 nats of Monte-Carlo noise of N = 10 (benchmarks/RESULTS.md).
 #

@@ -82,7 +82,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     :param log_prob_precision: decoder dtype of the density estimate, passed to the model's
         ``log_prob(precision=...)``: ``"float32"`` (default), ``"bfloat16"``, or ``"auto"``
         (bfloat16 where the device runs it natively; :func:`~sb3_skewfit.vae.resolve_precision`).
-        bfloat16 is faster on CPUs with AMX / AVX-512 BF16, at a per-state error far below the
+        bfloat16 is faster on CUDA and on CPUs with AMX, at a per-state error far below the
         Monte-Carlo noise of the N-sample estimate
     :param refresh_chunk_size: states per density-model call in :meth:`refresh`
     :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals

@@ -13,8 +13,10 @@ def native_bfloat16(device: torch.device | str) -> bool:
     """
     Whether ``device`` runs bfloat16 convolutions natively (and so faster than float32).
 
-    CUDA: ``torch.cuda.is_bf16_supported()``. CPU: oneDNN's check for AVX-512 BF16 or AMX (on
-    other CPUs bfloat16 is emulated and slower than float32). Anything else: False.
+    CUDA: ``torch.cuda.is_bf16_supported()``. CPU: the AMX tile units (with oneDNN), where
+    bfloat16 convolutions and matmuls run on the matrix units. AVX-512 BF16 alone does not count:
+    there oneDNN runs bfloat16, but the ConvVAE's decoder was measured slower in it than in float32
+    (benchmarks/RESULTS.md); on other CPUs bfloat16 is emulated. Anything else: False.
 
     :param device: the device
     """
@@ -23,8 +25,8 @@ def native_bfloat16(device: torch.device | str) -> bool:
         if device.type == "cuda":
             return bool(torch.cuda.is_available() and torch.cuda.is_bf16_supported())
         if device.type == "cpu":
-            return bool(torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported())
-    except (AttributeError, RuntimeError):  # private oneDNN check missing in this torch build
+            return bool(torch.backends.mkldnn.is_available() and torch.cpu._is_amx_tile_supported())
+    except (AttributeError, RuntimeError):  # private CPU feature check missing in this torch build
         return False
     return False
 
