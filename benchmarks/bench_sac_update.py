@@ -19,13 +19,17 @@ Usage: python benchmarks/bench_sac_update.py [--threads 1 2] [--updates 100] [--
 from __future__ import annotations
 
 import argparse
+import copy
 import platform
 import time
+from collections import Counter
 from typing import Any
 
 import numpy as np
 import torch as th
+import torch.nn.functional as F
 from _report import add_output_args, command_line, emit, machine
+from _timing import CallTimer, seconds_per_call
 
 LATENT_DIM, ACTION_DIM, BATCH, NET_ARCH = 16, 3, 1024, (400, 300)
 OBS_DIM = 3 * LATENT_DIM  # observation, achieved and desired goal latents, concatenated by SB3
@@ -77,32 +81,22 @@ def make_model(seed: int):
 def stock_ms(model, updates: int) -> float:
     """Milliseconds per update of ``SAC.train``, less the time in ``replay_buffer.sample``."""
     buffer = model.replay_buffer
-    sample, spent = buffer.sample, [0.0]
-
-    def timed_sample(*args, **kwargs):
-        start = time.perf_counter()
-        try:
-            return sample(*args, **kwargs)
-        finally:
-            spent[0] += time.perf_counter() - start
-
-    buffer.sample = timed_sample
+    sample, sample_timer = buffer.sample, CallTimer()
+    buffer.sample = sample_timer.wrap(sample)
     try:
         model.train(gradient_steps=5, batch_size=BATCH)  # warm-up
-        spent[0] = 0.0
+        sample_timer.armed = True
         start = time.perf_counter()
         model.train(gradient_steps=updates, batch_size=BATCH)
         wall = time.perf_counter() - start
     finally:
         buffer.sample = sample
-    return 1000.0 * (wall - spent[0]) / updates
+    return 1000.0 * (wall - sample_timer.seconds) / updates
 
 
 def lean_update(model, batch: Any, target_entropy: float) -> None:
     """One SAC update (SB3's losses, networks and optimizers) with no logging, and the critic's
     weights frozen while the actor loss back-propagates through it."""
-    import torch.nn.functional as F
-
     policy, obs, next_obs = model.policy, batch.observations, batch.next_observations
     actions_pi, log_prob = policy.actor.action_log_prob(obs)
     log_prob = log_prob.reshape(-1, 1)
@@ -134,20 +128,17 @@ def lean_update(model, batch: Any, target_entropy: float) -> None:
         th._foreach_lerp_(list(policy.critic_target.parameters()), critic_params, model.tau)
 
 
-def check_lean_matches_stock(seed: int, updates: int = 3) -> float:
+def check_lean_matches_stock(model, updates: int = 3) -> float:
     """Largest parameter difference between ``SAC.train`` and :func:`lean_update` after
-    ``updates`` updates from the same model on the same batch and noise; raises if it is not
-    float rounding."""
-    import copy
-
-    stock = make_model(seed)
-    lean = copy.deepcopy(stock)
+    ``updates`` updates from copies of ``model`` on the same batch and noise; raises if it is not
+    float rounding. ``model`` itself is left as it was."""
+    stock, lean = copy.deepcopy(model), copy.deepcopy(model)
     batch = stock.replay_buffer.sample(BATCH)
     stock.replay_buffer.sample = lambda *args, **kwargs: batch
     for i in range(updates):
-        th.manual_seed(seed + i)
+        th.manual_seed(i)
         stock.train(gradient_steps=1, batch_size=BATCH)
-        th.manual_seed(seed + i)
+        th.manual_seed(i)
         lean_update(lean, batch, float(lean.target_entropy))
     params = [
         (p, q)
@@ -164,12 +155,7 @@ def lean_ms(model, updates: int) -> float:
     """Milliseconds per :func:`lean_update` on one fixed batch."""
     batch = model.replay_buffer.sample(BATCH)
     target_entropy = float(model.target_entropy)
-    for _ in range(5):
-        lean_update(model, batch, target_entropy)
-    start = time.perf_counter()
-    for _ in range(updates):
-        lean_update(model, batch, target_entropy)
-    return 1000.0 * (time.perf_counter() - start) / updates
+    return 1000.0 * seconds_per_call(lambda: lean_update(model, batch, target_entropy), updates)
 
 
 def update_gemms() -> list[tuple[int, int, int]]:
@@ -202,17 +188,9 @@ def update_gemms() -> list[tuple[int, int, int]]:
 def gemm_ms(repeats: int) -> float:
     """Milliseconds of all :func:`update_gemms`, each shape timed on its own with ``torch.mm``."""
     total = 0.0
-    counts: dict[tuple[int, int, int], int] = {}
-    for shape in update_gemms():
-        counts[shape] = counts.get(shape, 0) + 1
-    for (m, k, n), count in counts.items():
+    for (m, k, n), count in Counter(update_gemms()).items():
         a, b = th.randn(m, k), th.randn(k, n)
-        for _ in range(5):
-            th.mm(a, b)
-        start = time.perf_counter()
-        for _ in range(repeats):
-            th.mm(a, b)
-        total += count * (time.perf_counter() - start) / repeats
+        total += count * seconds_per_call(lambda a=a, b=b: th.mm(a, b), repeats)
     return 1000.0 * total
 
 
@@ -230,9 +208,9 @@ def main(argv: list[str] | None = None) -> None:
     add_output_args(parser)
     args = parser.parse_args(argv)
 
-    drift = check_lean_matches_stock(args.seed)
     th.manual_seed(args.seed)
     model = make_model(args.seed)
+    drift = check_lean_matches_stock(model)
     results: dict[int, dict[str, float]] = {}
     for threads in args.threads:
         th.set_num_threads(threads)

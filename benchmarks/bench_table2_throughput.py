@@ -37,6 +37,7 @@ from typing import Any
 
 import torch as th
 from _report import add_output_args, command_line, emit, machine
+from _timing import CallTimer
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 
@@ -86,27 +87,6 @@ def compiled(model) -> Iterator[None]:
         ConvVAE._squared_error_fn = eager  # type: ignore[method-assign]
 
 
-class _Timer:
-    """Accumulated seconds of a wrapped bound method, counted only once ``armed``."""
-
-    def __init__(self) -> None:
-        self.seconds = 0.0
-        self.calls = 0
-        self.armed = False
-
-    def wrap(self, fn):
-        def timed(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                if self.armed:
-                    self.seconds += time.perf_counter() - start
-                    self.calls += 1
-
-        return timed
-
-
 def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, seed: int) -> dict[str, float]:
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -151,7 +131,7 @@ def run(config: dict[str, Any], window: int, learning_starts: int, phase: str, s
         log_images=0,
     )
 
-    train_timer, sample_timer = _Timer(), _Timer()
+    train_timer, sample_timer = CallTimer(), CallTimer()
     model.train = train_timer.wrap(model.train)  # type: ignore[method-assign]
     model.replay_buffer.sample = sample_timer.wrap(model.replay_buffer.sample)  # type: ignore[method-assign, union-attr]
     marks: dict[str, float] = {}
