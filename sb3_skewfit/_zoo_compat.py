@@ -78,11 +78,14 @@ def run_enjoy(
     - ``fix_hyperparams``: the saved hyperparameters, as ``get_saved_hyperparams`` returns them.
     - ``on_model_path``: the model file that ``get_model_path`` found.
     - ``on_test_env``: the env that ``create_test_env`` made; its return value is used instead.
+      The env is seeded with :func:`sb3_skewfit.seeding.evaluation_seed` of ``--seed``.
 
     ``enjoy()`` looks the three up in its module's globals at call time and parses ``sys.argv``.
     All of them are restored after the call.
     """
     import rl_zoo3.enjoy as enjoy_module
+
+    from sb3_skewfit.seeding import evaluation_seed
 
     names = ("get_saved_hyperparams", "get_model_path", "create_test_env")
     saved = {name: getattr(enjoy_module, name) for name in names}
@@ -98,6 +101,8 @@ def run_enjoy(
         return found
 
     def create_test_env(*args, **kwargs):
+        # Goals from the evaluation stream of --seed, never the training episodes' goals of that seed.
+        kwargs["seed"] = evaluation_seed(kwargs.get("seed"))
         return on_test_env(saved["create_test_env"](*args, **kwargs))
 
     enjoy_module.get_saved_hyperparams = get_saved_hyperparams  # type: ignore[assignment]

@@ -249,6 +249,7 @@ def cmd_record_video(argv: list[str]) -> None:
     from rl_zoo3.utils import EnvironmentName, get_model_path
 
     from sb3_skewfit.evaluation import DEFAULT_METRICS
+    from sb3_skewfit.seeding import evaluation_seed
     from sb3_skewfit.video import record_video, save_last_frames
 
     env_kwargs: dict[str, Any] = parse_store_dict(args.env_kwargs) or {}
@@ -276,7 +277,7 @@ def cmd_record_video(argv: list[str]) -> None:
         env_kwargs=env_kwargs,
         scale=args.scale,
         fps=args.fps,
-        seed=args.seed,
+        seed=evaluation_seed(args.seed),  # goals the agent never trained on, whatever --seed
     )
     metrics = ", ".join(
         f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"

@@ -1,5 +1,9 @@
 """rl_zoo3's ExperimentManager for the Skew-Fit runs: the goal evaluation callback, VAE saving,
-checkpoint sets, resumption and a final evaluation on the env's own goals."""
+checkpoint sets, resumption and a final evaluation on the env's own goals.
+
+Every evaluation env (the periodic evaluation and the final one) is seeded with
+:func:`sb3_skewfit.seeding.evaluation_seed` of the run's seed, not with the seed itself, so its
+goals come from a stream independent of the training episodes' goals."""
 
 from __future__ import annotations
 
@@ -23,6 +27,7 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
     from sb3_skewfit._zoo_compat import continued_num_timesteps
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
     from sb3_skewfit.checkpoints import SetCheckpointCallback
+    from sb3_skewfit.seeding import evaluation_seed
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
     class SkewFitExperimentManager(ExperimentManager):
@@ -31,6 +36,17 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
             if self.config and self.config.endswith(".py") and os.path.isfile(self.config):
                 # The resolved config the run was read from, beside rl_zoo3's config.yml.
                 shutil.copyfile(self.config, os.path.join(self.params_path, "resolved_config.py"))
+
+        def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
+            if not eval_env:
+                return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+            # Evaluation goals from a stream independent of training (rl_zoo3 seeds both alike).
+            train_seed = self.seed
+            self.seed = evaluation_seed(train_seed)
+            try:
+                return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
+            finally:
+                self.seed = train_seed
 
         def create_callbacks(self):
             super().create_callbacks()

@@ -23,3 +23,24 @@ def make_generator(seed: int | None = None) -> np.random.Generator:
         return np.random.default_rng(seed)
     _, keys, position, *_ = np.random.get_state()
     return np.random.default_rng([int(position), *np.asarray(keys, dtype=np.uint32).tolist()])
+
+
+#: The key that separates the evaluation stream from the training stream of one seed.
+EVALUATION_STREAM = 0x5EED_E7A1
+
+
+def evaluation_seed(seed: int | None) -> int | None:
+    """The seed of the evaluation envs of a run seeded ``seed``: an independent stream.
+
+    rl_zoo3 seeds the training env and the evaluation env with the same seed, and the goal envs
+    draw their goals from one generator whose draws do not depend on the actions, so the
+    evaluation goals would be the goals of the first training episodes. This seed comes from
+    ``numpy.random.SeedSequence([EVALUATION_STREAM, seed])``, whose output for one seed is
+    statistically independent of the stream ``seed`` itself starts (and of every other seed's).
+
+    :param seed: the run's seed; None (unseeded) stays None
+    :return: a seed in ``[0, 2**31)``
+    """
+    if seed is None:
+        return None
+    return int(np.random.SeedSequence([EVALUATION_STREAM, int(seed)]).generate_state(1, dtype=np.uint32)[0] >> 1)

@@ -6,7 +6,9 @@ recomputes the rewards, and ``info["is_success"]``, against it (the env's own ve
 goal is kept as ``info["env_goal_is_success"]``). It needs a goal sampler (the
 :class:`~sb3_skewfit.buffers.SkewFitReplayBuffer`), attached by the
 :class:`~sb3_skewfit.callbacks.VAETrainingCallback` at the start of training; until then, and
-always in evaluation envs (no sampler attached), the env's own goals pass through unchanged.
+always in evaluation envs (no sampler attached), the env's own goals pass through unchanged. Once
+a sampler is attached, training never sees an env goal: while the buffer holds no complete episode
+to draw from (the first episodes), an episode's goal is its own start state.
 """
 
 from __future__ import annotations
@@ -67,7 +69,7 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         """
         if self.steps_since_reset or self._obs is None:
             return None
-        new_goals = self._draw(self.num_envs)
+        new_goals = self._draw(self.num_envs, self._obs["achieved_goal"])
         if new_goals is None:
             return None
         obs = {k: np.array(v) for k, v in self._obs.items()}
@@ -77,10 +79,15 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         self._obs = obs
         return {k: v.copy() for k, v in obs.items()}
 
-    def _draw(self, n: int) -> np.ndarray | None:
+    def _draw(self, n: int, achieved: np.ndarray) -> np.ndarray | None:
+        """Exploration goals for ``n`` starting episodes whose start states are ``achieved``; None
+        keeps the env's goals (no sampler, or source ``"env"``). Before the sampler can draw (no
+        complete episode stored), the start states themselves: the env's goals (the evaluation
+        stream's twin) are never trained on."""
         if self.sampler is None or self.source == "env":
             return None
-        return self.sampler.sample_exploration_goals(n, source=self.source)
+        goals = self.sampler.sample_exploration_goals(n, source=self.source)
+        return np.array(achieved, copy=True) if goals is None else goals
 
     def _compute_reward(self, achieved: np.ndarray, desired: np.ndarray, infos: list[dict[str, Any]]) -> np.ndarray:
         rewards = self.venv.env_method("compute_reward", achieved, desired, infos, indices=[0])[0]
@@ -107,7 +114,7 @@ class ExplorationGoalVecEnv(VecEnvWrapper):
         """Choose the goals of the episodes starting in ``env_indices`` (Alg. 2 l. 5-6) and write
         the current goals into ``obs``; ``self.goals`` stays None while the env's own goals serve."""
         if env_indices.size:
-            new_goals = self._draw(env_indices.size)
+            new_goals = self._draw(env_indices.size, obs["achieved_goal"][env_indices])
             if new_goals is not None:
                 if self.goals is None:
                     self.goals = obs["desired_goal"].copy()
