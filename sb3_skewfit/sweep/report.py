@@ -3,12 +3,23 @@
 from __future__ import annotations
 
 import csv
+import glob
 import json
 import os
+import shutil
 from collections.abc import Iterator
 from typing import Any
 
-from sb3_skewfit.sweep.runs import config_alpha, experiment_folders, read_result, result_steps, run_evaluations
+from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
+from sb3_skewfit.sweep.runs import (
+    ATTEMPTS_NAME,
+    RESULT_NAME,
+    config_alpha,
+    experiment_folders,
+    read_result,
+    result_steps,
+    run_evaluations,
+)
 from sb3_skewfit.sweep.spec import Sweep
 
 
@@ -24,9 +35,9 @@ def iter_evaluation_rows(sweep: Sweep, results: dict[str, dict[str, Any] | None]
     results = read_results(sweep) if results is None else results
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
-        if not os.path.isdir(run_dir):
-            continue
         result = results[spec.run_id]
+        if result is None and not os.path.isdir(run_dir):
+            continue
         evaluations = result["evaluations"] if result else run_evaluations(run_dir, spec.algo)
         alpha = result["alpha"] if result else config_alpha(experiment_folders(run_dir, spec.algo))
         for row in evaluations:
@@ -55,13 +66,91 @@ def method_label(row: dict[str, Any]) -> str:
     return " ".join(parts)
 
 
-def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
-    """Write ``<out>/report/``: evaluations.csv/.json, curves_<metric>.png and results.md; return the paths."""
-    import numpy as np
+def export_raw(sweep: Sweep) -> dict[str, str]:
+    """Copy the raw data of every finished run into ``<out>/report/runs/<run id>/`` (small files,
+    to commit beside a table): ``result.json`` (spec, alpha, attempts, the learning curve and the
+    final evaluation with its per-episode values), ``config.yml`` (rl_zoo3's saved config) and
+    ``resolved_config.py`` (the config the run was trained from). Runs already exported and no
+    longer on disk are kept. Return run id -> the exported folder."""
+    exported: dict[str, str] = {}
+    for spec in sweep.runs():
+        run_dir = os.path.join(sweep.out, "runs", spec.run_id)
+        target = os.path.join(sweep.out, "report", "runs", spec.run_id)
+        result = read_result(run_dir)
+        if result is None:
+            if os.path.isfile(os.path.join(target, RESULT_NAME)):
+                exported[spec.run_id] = target
+            continue
+        folders = experiment_folders(run_dir, spec.algo)
+        os.makedirs(target, exist_ok=True)
+        full = dict(result)
+        final_path = os.path.join(folders[-1], "final_evaluation.json") if folders else ""
+        if os.path.isfile(final_path):
+            with open(final_path) as f:
+                full["final"] = json.load(f)  # with the per-episode values
+        attempts_path = os.path.join(run_dir, ATTEMPTS_NAME)
+        if os.path.isfile(attempts_path):
+            with open(attempts_path) as f:
+                full["attempt_log"] = [json.loads(line) for line in f if line.strip()]
+        with open(os.path.join(target, RESULT_NAME), "w") as f:
+            json.dump(full, f, indent=1)
+        for name, source in _config_files(folders).items():
+            shutil.copyfile(source, os.path.join(target, name))
+        exported[spec.run_id] = target
+    return exported
 
+
+def _config_files(folders: list[str]) -> dict[str, str]:
+    """``config.yml`` and ``resolved_config.py`` of a run's newest attempt, where they exist."""
+    import yaml
+
+    files: dict[str, str] = {}
+    for folder in reversed(folders):
+        for path in glob.glob(os.path.join(folder, "*", "config.yml")):
+            files.setdefault("config.yml", path)
+            with open(os.path.join(os.path.dirname(path), "args.yml")) as f:
+                conf = dict(yaml.safe_load(f) or []).get("conf_file") if os.path.isfile(f.name) else None
+            resolved = os.path.join(os.path.dirname(path), "resolved_config.py")
+            for candidate in (resolved, conf):
+                if candidate and str(candidate).endswith(".py") and os.path.isfile(str(candidate)):
+                    files.setdefault("resolved_config.py", str(candidate))
+        if files:
+            break
+    return files
+
+
+def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
+    """Run id -> its exported ``result.json`` (:func:`export_raw`), None where there is none."""
+    out: dict[str, dict[str, Any] | None] = {}
+    for spec in sweep.runs():
+        path = os.path.join(sweep.out, "report", "runs", spec.run_id, RESULT_NAME)
+        if os.path.isfile(path):
+            with open(path) as f:
+                out[spec.run_id] = json.load(f)
+        else:
+            out[spec.run_id] = None
+    return out
+
+
+def _final_value(result: dict[str, Any], metric: str) -> float | None:
+    value = result["final"].get(metric)
+    return float(value) if isinstance(value, (int, float)) else None
+
+
+def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
+    """Write ``<out>/report/``: the raw data of every finished run (:func:`export_raw`),
+    evaluations.csv/.json, curves_<metric>.png and results.md; return the paths.
+
+    The table is built from the exported raw files alone, so a committed report folder rebuilds
+    it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone.
+    Each final metric is the mean over seeds, the sample std and the 95% t interval, with n
+    (:mod:`sb3_skewfit.statistics`); every method is compared with the env's first method
+    (difference, Welch 95% interval, Welch's t-test).
+    """
     folder = os.path.join(sweep.out, "report")
     os.makedirs(folder, exist_ok=True)
-    run_results = read_results(sweep)
+    export_raw(sweep)
+    run_results = read_exported(sweep)
     rows = list(iter_evaluation_rows(sweep, run_results))
     paths = {
         "csv": os.path.join(folder, "evaluations.csv"),
@@ -80,13 +169,16 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
 
     # Finished runs report the steps they were trained to (a sweep extended with -n has several).
     steps = sorted({result_steps(r) for r in run_results.values() if r is not None} or {sweep.n_timesteps})
+    episodes = sorted({int(r["final"]["n_episodes"]) for r in run_results.values() if r and "n_episodes" in r["final"]})
     lines = [
         f"# Sweep {sweep.name or os.path.basename(os.path.normpath(sweep.out))}",
         "",
-        f"{' or '.join(str(n) for n in steps)} env steps per finished run; mean +- std over seeds. "
-        "'final' is the CLI's final evaluation "
-        f"(deterministic policy on the env's own goals); 'last {last_n}' averages the last {last_n} evaluations "
-        "of the learning curve. Partial runs are counted in 'last' only, and marked.",
+        f"{' or '.join(str(n) for n in steps)} env steps per finished run. Each cell: mean over seeds "
+        "± sample std [95% t interval of the mean] (n seeds). 'final' is the CLI's final evaluation "
+        f"({' or '.join(map(str, episodes)) or '-'} episodes, deterministic policy, on evaluation goals "
+        f"from a stream independent of training); 'last {last_n}' averages the last {last_n} evaluations "
+        "of the learning curve. Partial runs are counted in 'last' only, and marked. Raw data of every "
+        "finished run: `runs/<run id>/`.",
         "",
     ]
     finals: dict[tuple[str, str], list[dict[str, Any]]] = {}
@@ -115,11 +207,13 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     for (env, label), results in finals.items():
         cells = []
         for m in metrics:
-            values = [r["final"][m] for r in results if m in r["final"]]
-            cells.append(f"{np.mean(values):.3f} +- {np.std(values):.3f}" if values else "-")
-        last = [float(np.mean(v[-last_n:])) for (e, lab, _), (_, v) in curves.items() if e == env and lab == label]
+            values = [v for r in results if (v := _final_value(r, m)) is not None]
+            cells.append(format_summary(seed_summary(values)) if values else "-")
+        last = [
+            float(sum(v[-last_n:]) / len(v[-last_n:])) for (e, lab, _), (_, v) in curves.items() if e == env and lab == label
+        ]
         partial = sum(1 for (e, lab, seed), _ in curves.items() if e == env and lab == label) - len(results)
-        last_cell = f"{np.mean(last):.3f} +- {np.std(last):.3f}" if last else "-"
+        last_cell = format_summary(seed_summary(last)) if last else "-"
         if partial > 0:
             last_cell += f" ({partial} partial)"
         alphas = sorted({r["alpha"] for r in results if r["alpha"] is not None})
@@ -130,9 +224,43 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
             f"| {env} | {label} | {', '.join(f'{a:g}' for a in alphas) or '-'} | {len(results)} of "
             f"{len(sweep.seeds)} | " + " | ".join(cells) + f" | {last_cell} | {per_seed} |"
         )
+    lines += _comparison_lines(finals, metrics)
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
+    with open(os.path.join(folder, "comparisons.json"), "w") as f:
+        json.dump(_comparisons(finals, metrics), f, indent=1)
+    paths["comparisons"] = os.path.join(folder, "comparisons.json")
     return paths
+
+
+def _comparisons(finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str]) -> list[dict[str, Any]]:
+    """Every method against the first method of its env, per final metric (seeds of both with a value)."""
+    out = []
+    for env in dict.fromkeys(e for e, _ in finals):
+        labels = [lab for e, lab in finals if e == env and finals[(e, lab)]]
+        for label in labels[1:]:
+            for m in metrics:
+                a = [v for r in finals[(env, label)] if (v := _final_value(r, m)) is not None]
+                b = [v for r in finals[(env, labels[0])] if (v := _final_value(r, m)) is not None]
+                if a and b:
+                    out.append({"env": env, "method": label, "against": labels[0], "metric": m, **compare_arms(a, b)})
+    return out
+
+
+def _comparison_lines(finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str]) -> list[str]:
+    comparisons = _comparisons(finals, metrics)
+    if not comparisons:
+        return []
+    lines = [
+        "",
+        "Method minus the env's first method: difference of the means [Welch 95% interval], Welch's t-test (two-sided).",
+        "",
+        "| env | method | against | metric | difference |",
+        "|---|---|---|---|---|",
+    ]
+    for c in comparisons:
+        lines.append(f"| {c['env']} | {c['method']} | {c['against']} | final {c['metric']} | {format_comparison(c)} |")
+    return lines
 
 
 def _curves(rows: list[dict[str, Any]], metric: str) -> dict[tuple[str, str, int], tuple[list[int], list[float]]]:
@@ -161,9 +289,9 @@ def _plot_curves(rows: list[dict[str, Any]], metric: str, path: str) -> str:
             n = min(len(s) for s, _ in runs)  # the steps every seed has reached
             steps = np.asarray(runs[0][0][:n])
             values = np.stack([np.asarray(v[:n]) for _, v in runs])
-            mean, std = values.mean(0), values.std(0)
+            mean, std = values.mean(0), values.std(0, ddof=1) if len(runs) > 1 else np.zeros(n)
             ax.plot(steps, mean, label=f"{label} ({len(runs)} seeds)")
-            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)
+            ax.fill_between(steps, mean - std, mean + std, alpha=0.2)  # sample std over seeds
         ax.set_title(env)
         ax.set_xlabel("env steps")
         ax.set_ylabel(metric.replace("_", " "))

@@ -1,0 +1,95 @@
+"""Statistics over seeds (exact small cases) and the sweep report built from committed raw data."""
+
+import json
+import math
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+from scipy import stats
+
+from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
+from sb3_skewfit.sweep import Sweep, report
+
+
+def test_seed_summary_is_the_sample_std_and_the_t_interval():
+    s = seed_summary([1.0, 2.0, 3.0, 4.0])
+    assert s["n"] == 4 and s["mean"] == 2.5
+    assert s["std"] == pytest.approx(math.sqrt(5 / 3))  # ddof = 1, not the population 1.118
+    half = 3.182446305284263 * math.sqrt(5 / 3) / 2  # t(0.975, 3) * s / sqrt(n)
+    assert (s["ci_low"], s["ci_high"]) == pytest.approx((2.5 - half, 2.5 + half))
+    assert format_summary(s) == "2.500 ± 1.291 [0.446, 4.554] (n = 4)"
+    one = seed_summary([0.8])
+    assert one["n"] == 1 and math.isnan(one["std"]) and math.isnan(one["ci_low"])
+    assert format_summary(one) == "0.800 (n = 1)"
+    with pytest.raises(ValueError, match="finite"):
+        seed_summary([1.0, float("nan")])
+    with pytest.raises(ValueError, match="no values"):
+        seed_summary([])
+
+
+def test_compare_arms_is_welchs_test():
+    a, b = [0.83, 0.75, 0.89, 0.85, 0.84], [0.45, 0.48, 0.50, 0.38, 0.55]
+    c = compare_arms(a, b)
+    reference = stats.ttest_ind(a, b, equal_var=False)
+    assert c["difference"] == pytest.approx(np.mean(a) - np.mean(b))
+    assert c["t"] == pytest.approx(reference.statistic) and c["p_value"] == pytest.approx(reference.pvalue)
+    interval = reference.confidence_interval(0.95)
+    assert (c["ci_low"], c["ci_high"]) == pytest.approx((interval.low, interval.high))
+    assert "Welch p = " in format_comparison(c) and "(n = 5 vs 5)" in format_comparison(c)
+    same = compare_arms([1.0, 1.0], [1.0, 1.0])
+    assert same["difference"] == 0 and same["p_value"] == 1.0
+    few = compare_arms([1.0], [2.0, 3.0])
+    assert few["difference"] == -1.5 and math.isnan(few["p_value"])
+
+
+def _fake_run(out, run_id, env, seed, successes, alpha):
+    """A finished sweep run as the runner leaves it: result.json, and in its rl_zoo3 folder the
+    final evaluation with per-episode values, the saved config and the resolved config."""
+    run_dir = out / "runs" / run_id
+    folder = run_dir / "logs" / "sac" / f"{env.replace('/', '-')}_1"
+    params = folder / env.replace("/", "-")
+    params.mkdir(parents=True)
+    resolved = run_dir / "logs" / "sac" / "resolved_configs" / "entry.py"
+    resolved.parent.mkdir(parents=True)
+    resolved.write_text(f"hyperparams = {{'{env}': dict(seed={seed})}}\n")
+    (params / "config.yml").write_text(f"- - replay_buffer_class\n  - SkewFitReplayBuffer\n- - alpha: {alpha}\n")
+    (params / "args.yml").write_text(yaml.safe_dump([["conf_file", str(resolved)], ["seed", seed]]))
+    final = {"n_episodes": len(successes), "success_rate": float(np.mean(successes)), "successes": successes}
+    (folder / "final_evaluation.json").write_text(json.dumps(final))
+    variant = run_id.split("_")[2]
+    spec = {"algo": "sac", "env": env, "variant": None if variant == "default" else variant, "override": "default"}
+    result = {
+        "run_id": run_id,
+        "spec": {**spec, "seed": seed, "n_timesteps": 100},
+        "alpha": alpha,
+        "final": {k: v for k, v in final.items() if not isinstance(v, list)},
+        "evaluations": [{"step": 50, "success_rate": 0.1}, {"step": 100, "success_rate": final["success_rate"]}],
+    }
+    (run_dir / "result.json").write_text(json.dumps(result))
+    (run_dir / "attempts.jsonl").write_text(json.dumps({"start": "fresh"}) + "\n")
+
+
+def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
+    out = tmp_path / "sweep"
+    env = "SkewFit/FourRooms-v0"
+    sweep = Sweep(out=str(out), envs=[env], variants=[None, "her"], seeds=[0, 1, 2], n_timesteps=100)
+    rates = {None: [[1, 1, 0, 1], [1, 0, 0, 1], [1, 1, 1, 1]], "her": [[0, 0, 0, 1], [0, 1, 0, 0], [0, 0, 0, 0]]}
+    for spec in sweep.runs():
+        _fake_run(out, spec.run_id, env, spec.seed, rates[spec.variant][spec.seed], -2.0 if spec.variant is None else 0.0)
+    paths = report(sweep)
+    table = open(paths["table"]).read()
+    skew = seed_summary([0.75, 0.5, 1.0])
+    assert f"| {env} | sac default | -2 | 3 of 3 | {format_summary(skew)} |" in table
+    comparison = compare_arms([0.25, 0.25, 0.0], [0.75, 0.5, 1.0])
+    assert f"| {env} | sac her | sac default | final success_rate | {format_comparison(comparison)} |" in table
+    exported = out / "report" / "runs" / sweep.runs()[0].run_id
+    raw = json.loads((exported / "result.json").read_text())
+    assert raw["final"]["successes"] == [1, 1, 0, 1]  # per episode, not only the mean
+    assert (exported / "config.yml").is_file() and "seed=0" in (exported / "resolved_config.py").read_text()
+    # The committed report alone (the runs are gone) gives the same table.
+    shutil.rmtree(out / "runs")
+    again = report(sweep)
+    assert open(again["table"]).read() == table
+    assert json.loads(open(again["comparisons"]).read())[0]["p_value"] == pytest.approx(comparison["p_value"])
