@@ -72,6 +72,11 @@ SkewFit/FourRooms-v0#mle:
   <<: *four_rooms
   replay_buffer_kwargs: {<<: *four_rooms_buffer, alpha: 0.0}
 
+# alpha = -1, the App. C.2 oracle's value: the alternative the entry's alpha = -2 was chosen against.
+SkewFit/FourRooms-v0#alpha-1:
+  <<: *four_rooms
+  replay_buffer_kwargs: {<<: *four_rooms_buffer, alpha: -1.0}
+
 # Plain SAC + HER on the env's own goals (uniform over the free space): no exploration goals, no VAE.
 SkewFit/FourRooms-v0#her:
   <<: *four_rooms
