@@ -19,17 +19,18 @@ SKEW_PHASE_UNIFORM_FRACTION = 0.5
 
 
 def check_alpha(alpha: float) -> float:
-    """Validate the skew exponent: Skew-Fit uses alpha in [-inf, 0] (App. D uses -2.5 for Ant).
+    """Validate the skew exponent: Skew-Fit uses a finite alpha <= 0 (App. D uses -2.5 for Ant).
 
     :param alpha: skew exponent
     :return: alpha as a float
+    :raises ValueError: alpha not a number, NaN, infinite or > 0 (-inf would make every weight NaN)
     """
     try:
         value = float(alpha)
     except (TypeError, ValueError):
         raise ValueError(f"alpha must be a number <= 0, got {alpha!r}") from None
-    if math.isnan(value) or value > 0:
-        raise ValueError(f"alpha must be a number <= 0 (0 = MLE / RIG, -1 = Skew-Fit default), got {alpha!r}")
+    if not math.isfinite(value) or value > 0:
+        raise ValueError(f"alpha must be a number <= 0 and finite (0 = MLE / RIG, -1 = Skew-Fit default), got {alpha!r}")
     return value
 
 

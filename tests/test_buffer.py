@@ -5,6 +5,7 @@ from sb3_contrib import TQC
 from stable_baselines3 import SAC, TD3, HerReplayBuffer
 from stable_baselines3.common.envs import BitFlippingEnv
 from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers import SkewFitReplayBuffer
 from sb3_skewfit.skew import skew_weights
@@ -221,12 +222,69 @@ def test_sampling_before_first_episode_raises():
         (dict(density_estimator="mc"), "density_estimator"),
         (dict(n_importance_samples=0), "n_importance_samples"),
         (dict(stability_samples=-1), "stability_samples"),
-        (dict(n_sampled_goal=8), "not n_sampled_goal=8: for HER's mix pass rollout_goal_fraction=1/\\(8\\+1\\)"),
+        (dict(alpha=float("-inf")), "alpha must be a number <= 0 and finite"),
+        (dict(n_sampled_goal=-1), "n_sampled_goal must be an integer >= 0"),
+        (dict(n_sampled_goal=True), "n_sampled_goal must be an integer >= 0"),
+        (dict(goal_selection_strategy="last"), "goal_selection_strategy must be 'future', 'final' or 'episode'"),
+        (dict(goal_selection_strategy=0), "goal_selection_strategy must be"),
+        (
+            dict(n_sampled_goal=2, rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0),
+            r"^n_sampled_goal=2 and rollout_goal_fraction=0.2 disagree .*: pass rollout_goal_fraction=1/3 with the "
+            r"other fractions summing to 2/3, or n_sampled_goal=4, or leave out n_sampled_goal$",
+        ),
+        (
+            dict(n_sampled_goal=3, rollout_goal_fraction=0.3, future_goal_fraction=0.7, skewed_goal_fraction=0.0),
+            r"1/4 .* 3/4, or leave out n_sampled_goal$",
+        ),
+        (dict(n_sampled_goal=2, skewed_goal_fraction=0.0), "sum to 1"),
     ],
 )
 def test_bad_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         make_buffer(**kwargs)
+
+
+def fractions_of(buffer):
+    return [buffer.goal_fractions[f"{s}_goal_fraction"] for s in ("rollout", "future", "skewed", "prior")]
+
+
+@pytest.mark.parametrize(
+    "kwargs, expected",
+    [
+        (dict(), [0.2, 0.3, 0.5, 0.0]),  # the paper's mix (App. C.3)
+        (dict(goal_selection_strategy="final"), [0.2, 0.3, 0.5, 0.0]),  # the strategy never sets the mix
+        (dict(n_sampled_goal=2), [1 / 3, 2 / 3, 0.0, 0.0]),  # HER's mix
+        (dict(n_sampled_goal=0), [1.0, 0.0, 0.0, 0.0]),
+        (dict(n_sampled_goal=4, goal_selection_strategy="episode"), [0.2, 0.8, 0.0, 0.0]),
+        (dict(n_sampled_goal=4, skewed_goal_fraction=0.5), [0.2, 0.3, 0.5, 0.0]),  # agreeing fractions
+        (dict(n_sampled_goal=2, future_goal_fraction=2 / 3, skewed_goal_fraction=0.0), [1 / 3, 2 / 3, 0.0, 0.0]),
+        (dict(n_sampled_goal=1, rollout_goal_fraction=0.5, skewed_goal_fraction=0.2), [0.5, 0.3, 0.2, 0.0]),
+        (dict(rollout_goal_fraction=0.5, future_goal_fraction=0.5, skewed_goal_fraction=0.0), [0.5, 0.5, 0.0, 0.0]),
+    ],
+)
+def test_goal_mix_from_her_arguments_and_fractions(kwargs, expected):
+    buffer, _ = make_buffer(**kwargs)
+    np.testing.assert_allclose(fractions_of(buffer), expected, rtol=0, atol=1e-12)
+
+
+def test_n_sampled_goal_passed_by_position_and_forwarded_defaults():
+    venv = make_venv()
+    positional = SkewFitReplayBuffer(200, venv.observation_space, venv.action_space, venv, "auto", 1, False, True, 2, "final")
+    assert fractions_of(positional) == pytest.approx([1 / 3, 2 / 3, 0.0, 0.0])
+    assert positional.goal_selection_strategy == GoalSelectionStrategy.FINAL
+
+    class Forwarding(SkewFitReplayBuffer):
+        """A subclass whose signature gives HER's defaults, as LatentSkewFitReplayBuffer's does."""
+
+        def __init__(self, *args, n_sampled_goal=4, goal_selection_strategy="future", **kwargs):
+            super().__init__(*args, n_sampled_goal=n_sampled_goal, goal_selection_strategy=goal_selection_strategy, **kwargs)
+
+    args = (200, venv.observation_space, venv.action_space, venv)
+    assert fractions_of(Forwarding(*args)) == pytest.approx([0.2, 0.3, 0.5, 0.0])
+    assert fractions_of(Forwarding(*args, rollout_goal_fraction=0.25, future_goal_fraction=0.25)) == pytest.approx(
+        [0.25, 0.25, 0.5, 0.0]
+    )
+    assert fractions_of(Forwarding(*args, n_sampled_goal=1)) == pytest.approx([0.5, 0.5, 0.0, 0.0])
 
 
 def test_density_model_shape_mismatch():
@@ -312,6 +370,7 @@ def test_learn_reproduces_her_replay_buffer_end_to_end(algo):
         dict(rollout_goal_fraction=0.2, future_goal_fraction=0.8, skewed_goal_fraction=0.0, prior_goal_fraction=0.0),
     )
     assert th.equal(her, skew)
+    assert th.equal(her, trained(SkewFitReplayBuffer, dict(n_sampled_goal=4, goal_selection_strategy="future")))
 
 
 def test_unseeded_buffer_leaves_the_global_stream_alone():

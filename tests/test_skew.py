@@ -77,7 +77,7 @@ def test_total_variation():
         total_variation([1, np.nan], [1, 0])
 
 
-@pytest.mark.parametrize("bad", [0.5, float("nan"), "a", None])
+@pytest.mark.parametrize("bad", [0.5, float("nan"), float("-inf"), float("inf"), "a", None])
 def test_bad_alpha(bad):
     with pytest.raises(ValueError, match="alpha"):
         check_alpha(bad)

@@ -1,4 +1,17 @@
-"""Checks of the Skew-Fit replay buffers' arguments: :func:`check_buffer_arguments`."""
+"""Checks of the Skew-Fit replay buffers' arguments: :func:`check_buffer_arguments`.
+
+HER's own arguments and the goal fractions (:func:`goal_mix`):
+
+- no fraction and no ``n_sampled_goal``: the paper's mix, ``DEFAULT_GOAL_FRACTIONS`` (App. C.3);
+- ``n_sampled_goal=k`` and no fraction: HER's mix, rollout ``1/(k+1)``, future ``k/(k+1)``;
+- fractions: those not passed take ``DEFAULT_GOAL_FRACTIONS`` (``rollout_goal_fraction``:
+  ``1/(k+1)`` when ``n_sampled_goal=k`` is passed), all four sum to 1, and ``n_sampled_goal=k``
+  must agree with them: ``rollout_goal_fraction = 1/(k+1)`` (HER: k relabelled transitions per
+  rollout one, whatever their source);
+- ``goal_selection_strategy`` (``"future"``, ``"final"``, ``"episode"`` or a
+  :class:`~stable_baselines3.her.goal_selection_strategy.GoalSelectionStrategy`) is how the
+  ``future`` share is relabelled; it never changes the mix.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +22,8 @@ from typing import Any, cast
 import numpy as np
 from gymnasium import spaces
 
+from stable_baselines3.her.goal_selection_strategy import KEY_TO_GOAL_STRATEGY, GoalSelectionStrategy
+
 from sb3_skewfit.buffers.storage import GOAL_ENV_KEYS
 from sb3_skewfit.skew import check_alpha
 from sb3_skewfit.vae import LOG_PROB_PRECISIONS
@@ -16,6 +31,13 @@ from sb3_skewfit.vae import LOG_PROB_PRECISIONS
 GOAL_SOURCES = ("rollout", "future", "skewed", "prior")
 PRIOR_GOAL_DISTRIBUTIONS = ("standard", "fitted")
 DENSITY_ESTIMATORS = ("iwae", "elbo")
+# The paper's relabelling (App. C.3): 20% rollout, 30% future, 50% exploration (p_skewed) goals.
+DEFAULT_GOAL_FRACTIONS = {
+    "rollout_goal_fraction": 0.2,
+    "future_goal_fraction": 0.3,
+    "skewed_goal_fraction": 0.5,
+    "prior_goal_fraction": 0.0,
+}
 
 
 def check_fractions(**fractions: float) -> dict[str, float]:
@@ -36,14 +58,76 @@ def check_fractions(**fractions: float) -> dict[str, float]:
     return out
 
 
-def _n_sampled_goal(value: int) -> int:
-    if value != 4:
+def her_goal_fractions(n_sampled_goal: int) -> dict[str, float]:
+    """The goal fractions of ``HerReplayBuffer(n_sampled_goal=k)``: rollout ``1/(k+1)``, future
+    ``k/(k+1)`` (computed as HerReplayBuffer computes its ``her_ratio``, so batches split alike)."""
+    rollout = 1.0 / (n_sampled_goal + 1)
+    return {
+        "rollout_goal_fraction": rollout,
+        "future_goal_fraction": 1.0 - rollout,
+        "skewed_goal_fraction": 0.0,
+        "prior_goal_fraction": 0.0,
+    }
+
+
+def _agreeing_n_sampled_goal(rollout: float) -> int | None:
+    """The n_sampled_goal a rollout fraction means, if it means an integer one."""
+    if rollout <= 0:
+        return None
+    k = (1.0 - rollout) / rollout
+    return round(k) if abs(k - round(k)) < 1e-6 else None
+
+
+def goal_mix(n_sampled_goal: int | None = None, **fractions: float | None) -> dict[str, float]:
+    """The goal fractions of a buffer from HER's ``n_sampled_goal`` and the fractions passed.
+
+    :param n_sampled_goal: HER's relabelled transitions per rollout one; None: not passed
+    :param fractions: ``rollout_goal_fraction``, ... (None or absent: not passed)
+    :return: the four fractions (see the module text)
+    :raises ValueError: fractions out of range, not summing to 1, or disagreeing with ``n_sampled_goal``
+    """
+    given = {k: v for k, v in fractions.items() if v is not None}
+    if not given:
+        return dict(DEFAULT_GOAL_FRACTIONS) if n_sampled_goal is None else her_goal_fractions(n_sampled_goal)
+    mix = dict(DEFAULT_GOAL_FRACTIONS)
+    if n_sampled_goal is not None:
+        mix["rollout_goal_fraction"] = 1.0 / (n_sampled_goal + 1)
+    mix = check_fractions(**{**mix, **given})
+    if n_sampled_goal is None:
+        return mix
+    her = her_goal_fractions(n_sampled_goal)
+    rollout = mix["rollout_goal_fraction"]
+    if abs(rollout - her["rollout_goal_fraction"]) > 1e-6:
+        k = n_sampled_goal
+        other = _agreeing_n_sampled_goal(rollout)
         raise ValueError(
-            f"SkewFitReplayBuffer sets its goal mix with the goal fractions, not n_sampled_goal={value!r}: "
-            f"for HER's mix pass rollout_goal_fraction=1/({value}+1), future_goal_fraction={value}/"
-            f"({value}+1), skewed_goal_fraction=0, prior_goal_fraction=0"
+            f"n_sampled_goal={k} and rollout_goal_fraction={rollout:g} disagree (n_sampled_goal=k keeps 1/(k+1) of "
+            f"each batch on its rollout goal): pass rollout_goal_fraction=1/{k + 1} with the other fractions summing "
+            f"to {k}/{k + 1}, " + (f"or n_sampled_goal={other}, " if other is not None else "") + "or leave out n_sampled_goal"
         )
-    return value
+    # Agreeing fractions are HER's exactly, so that batches split as HerReplayBuffer's do.
+    mix["rollout_goal_fraction"] = her["rollout_goal_fraction"]
+    if mix["skewed_goal_fraction"] == 0 and mix["prior_goal_fraction"] == 0:
+        mix["future_goal_fraction"] = her["future_goal_fraction"]
+    return mix
+
+
+def _n_sampled_goal(value: Any) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ValueError(f"n_sampled_goal must be an integer >= 0 (HER's relabelled goals per rollout goal), got {value!r}")
+    return int(value)
+
+
+def _goal_selection_strategy(value: Any) -> GoalSelectionStrategy:
+    if isinstance(value, GoalSelectionStrategy):
+        return value
+    if isinstance(value, str) and value.lower() in KEY_TO_GOAL_STRATEGY:
+        return KEY_TO_GOAL_STRATEGY[value.lower()]
+    raise ValueError(
+        f"goal_selection_strategy must be 'future', 'final' or 'episode' (or a GoalSelectionStrategy), got {value!r}"
+    )
 
 
 def _max_weight_ratio(value: float | None) -> float | None:
@@ -120,6 +204,7 @@ def _latent_observation_space(space: spaces.Space) -> spaces.Dict:
 _CHECKS: dict[str, Callable[[Any], Any]] = {
     "alpha": check_alpha,
     "n_sampled_goal": _n_sampled_goal,
+    "goal_selection_strategy": _goal_selection_strategy,
     "max_weight_ratio": _max_weight_ratio,
     "hazan_lambda": _hazan_lambda,
     "n_importance_samples": _n_importance_samples,
@@ -138,12 +223,12 @@ def check_buffer_arguments(**arguments: Any) -> dict[str, Any]:
     """Check arguments of the Skew-Fit replay buffers by name, in the order given.
 
     The goal fractions (``rollout_goal_fraction``, ``future_goal_fraction``, ``skewed_goal_fraction``,
-    ``prior_goal_fraction``) are checked together (:func:`check_fractions`) and returned as one
-    entry, ``goal_fractions``.
+    ``prior_goal_fraction``; None: not passed) are checked together with ``n_sampled_goal``
+    (:func:`goal_mix`) and returned as one entry, ``goal_fractions``.
 
     :param arguments: argument name -> value (``latent_observation_space``: the observation space
-        of a latent buffer)
-    :return: the values, normalised (floats, ints)
+        of a latent buffer; ``n_sampled_goal``: None when not passed)
+    :return: the values, normalised (floats, ints, ``goal_selection_strategy`` a GoalSelectionStrategy)
     :raises ValueError: for the first argument out of its range
     """
     fractions = {f"{s}_goal_fraction" for s in GOAL_SOURCES}
@@ -151,7 +236,8 @@ def check_buffer_arguments(**arguments: Any) -> dict[str, Any]:
     for name, value in arguments.items():
         if name in fractions:
             if "goal_fractions" not in checked:
-                checked["goal_fractions"] = check_fractions(**{k: v for k, v in arguments.items() if k in fractions})
+                n_sampled_goal = _n_sampled_goal(arguments.get("n_sampled_goal"))
+                checked["goal_fractions"] = goal_mix(n_sampled_goal, **{k: v for k, v in arguments.items() if k in fractions})
             continue
         checked[name] = _CHECKS[name](value)
     return checked

@@ -46,7 +46,9 @@ from sb3_skewfit.buffers.storage import (
 class CompactHerReplayBuffer(HerReplayBuffer):
     """HER replay buffer whose image keys are stored once per transition (see the module text).
 
-    Takes every argument of :class:`~stable_baselines3.HerReplayBuffer`, plus the ones below.
+    Takes every argument of :class:`~stable_baselines3.HerReplayBuffer`, with its meaning
+    (``n_sampled_goal``: an integer >= 0, None is HER's 4; ``goal_selection_strategy``: ``"future"``,
+    ``"final"``, ``"episode"`` or a GoalSelectionStrategy, anything else one ValueError), plus the ones below.
 
     :param frame_keys: keys stored once per transition in a :class:`~sb3_skewfit.buffers.frame_store.FrameStore`
         (exactly, about 1 frame per transition instead of 2 per key): ``"auto"`` (uint8 images of
@@ -77,7 +79,7 @@ class CompactHerReplayBuffer(HerReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
-        n_sampled_goal: int = 4,
+        n_sampled_goal: int | None = 4,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         copy_info_dict: bool = False,
         *,
@@ -85,7 +87,11 @@ class CompactHerReplayBuffer(HerReplayBuffer):
         episode_frames_capacity: int | None = None,
         achieved_goal_is_observation: bool = True,
     ):
-        check_buffer_arguments(observation_space=observation_space)
+        checked = check_buffer_arguments(
+            observation_space=observation_space,
+            n_sampled_goal=n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
+        )
         storage = self._make_storage(observation_space, env, frame_keys, episode_frames_capacity, achieved_goal_is_observation)
         super().__init__(
             buffer_size,
@@ -96,8 +102,8 @@ class CompactHerReplayBuffer(HerReplayBuffer):
             n_envs=n_envs,
             optimize_memory_usage=optimize_memory_usage,
             handle_timeout_termination=handle_timeout_termination,
-            n_sampled_goal=n_sampled_goal,
-            goal_selection_strategy=goal_selection_strategy,
+            n_sampled_goal=4 if checked["n_sampled_goal"] is None else checked["n_sampled_goal"],
+            goal_selection_strategy=checked["goal_selection_strategy"],
             copy_info_dict=copy_info_dict,
         )
         self.observation_space = observation_space

@@ -17,9 +17,10 @@ the defaults are the paper's 20% rollout / 30% future / 50% exploration goal dis
 - ``prior``: a sample of the generative model q_phi^G (z ~ N(0, I), decoded).
 
 Rewards of every sampled transition, real and relabelled, are recomputed with the env's
-``compute_reward`` in one vectorised call. With ``skewed_goal_fraction = prior_goal_fraction = 0``
-and ``rollout_goal_fraction = 1 / (n_sampled_goal + 1)`` it draws exactly what HerReplayBuffer
-draws from the same global numpy seed.
+``compute_reward`` in one vectorised call. HER's arguments keep their meaning
+(:mod:`sb3_skewfit.buffers.arguments`): given ``n_sampled_goal`` (and any ``goal_selection_strategy``)
+without goal fractions, or with agreeing fractions and ``skewed_goal_fraction = prior_goal_fraction = 0``,
+it draws exactly what HerReplayBuffer draws from the same global numpy seed.
 
 ``hazan_lambda`` adds lambda * (-log q(s')) to every reward: the entropy-gradient reward of Hazan
 et al. (2019, Sec. 5.2) with the App. C.1 density estimate, the RIG + Hazan et al. baseline of C.3.
@@ -65,14 +66,21 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
 
     Takes every argument of :class:`~sb3_skewfit.buffers.CompactHerReplayBuffer` (HerReplayBuffer's
-    and ``frame_keys``, ``episode_frames_capacity``, ``achieved_goal_is_observation``), plus the ones below. The
-    goal mix is set by the four fractions; ``n_sampled_goal`` must stay at its default 4 (any other
-    value is refused rather than ignored: HER's ``n_sampled_goal=k`` is ``rollout_goal_fraction =
-    1/(k+1), future_goal_fraction = k/(k+1)`` and the other two 0).
+    and ``frame_keys``, ``episode_frames_capacity``, ``achieved_goal_is_observation``), plus the ones below.
+    The goal mix (:func:`~sb3_skewfit.buffers.arguments.goal_mix`): with no goal fraction passed,
+    the paper's 0.2 / 0.3 / 0.5 / 0, or with ``n_sampled_goal=k`` HER's mix (rollout ``1/(k+1)``,
+    future ``k/(k+1)``); passed fractions must sum to 1 (those not passed take the paper's values,
+    the rollout one ``1/(k+1)`` when ``n_sampled_goal`` is passed) and agree with ``n_sampled_goal``
+    (``rollout_goal_fraction = 1/(k+1)``), else one ValueError says what to change.
 
-    :param alpha: skew exponent, <= 0 (-1 in the paper; 0 is MLE / RIG)
-    :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2)
-    :param future_goal_fraction: fraction relabelled with HER ``goal_selection_strategy`` goals (0.3)
+    :param n_sampled_goal: HER's relabelled goals per rollout goal (see above); None: not passed
+    :param goal_selection_strategy: how the ``future`` share is relabelled, as HerReplayBuffer does:
+        ``"future"`` (a later achieved goal of the episode, inclusive), ``"final"`` (its last achieved goal),
+        ``"episode"`` (any achieved goal of the episode), or a GoalSelectionStrategy
+    :param alpha: skew exponent, a finite number <= 0 (-1 in the paper; 0 is MLE / RIG)
+    :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2);
+        None: not passed
+    :param future_goal_fraction: fraction relabelled with ``goal_selection_strategy`` goals (0.3)
     :param skewed_goal_fraction: fraction relabelled with achieved goals drawn from p_skewed over
         the whole buffer (0.5: the exploration goal distribution of Skew-Fit, Alg. 2 l. 15)
     :param prior_goal_fraction: fraction relabelled with samples of the generative model (RIG's
@@ -105,13 +113,21 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     # What the density model is fit to (:meth:`density_inputs`), as error messages name it.
     _density_inputs_name = "achieved_goal"
 
+    # Whether the caller passed n_sampled_goal (set by __new__, read once by __init__).
+    _n_sampled_goal_passed: bool
+
     def __new__(cls, *args: Any, **kwargs: Any):
         if "latent" in kwargs:
             raise TypeError(
                 f"{cls.__name__} takes no 'latent' argument: for a LatentGoalVecEnv use "
                 "replay_buffer_class=LatentSkewFitReplayBuffer (sb3_skewfit.LatentSkewFitReplayBuffer)"
             )
-        return super().__new__(cls)
+        buffer = super().__new__(cls)
+        if args or kwargs:  # a construction, not a copy or an unpickling
+            # n_sampled_goal sets the goal mix only when the caller passed it, not when a subclass
+            # forwards its signature's default (positionally it is the 9th argument).
+            buffer._n_sampled_goal_passed = kwargs.get("n_sampled_goal", args[8] if len(args) > 8 else None) is not None
+        return buffer
 
     def __init__(
         self,
@@ -123,15 +139,15 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         n_envs: int = 1,
         optimize_memory_usage: bool = False,
         handle_timeout_termination: bool = True,
-        n_sampled_goal: int = 4,
+        n_sampled_goal: int | None = None,
         goal_selection_strategy: GoalSelectionStrategy | str = "future",
         copy_info_dict: bool = False,
         *,
         alpha: float = -1.0,
-        rollout_goal_fraction: float = 0.2,
-        future_goal_fraction: float = 0.3,
-        skewed_goal_fraction: float = 0.5,
-        prior_goal_fraction: float = 0.0,
+        rollout_goal_fraction: float | None = None,
+        future_goal_fraction: float | None = None,
+        skewed_goal_fraction: float | None = None,
+        prior_goal_fraction: float | None = None,
         n_importance_samples: int = 10,
         density_estimator: str = "iwae",
         log_prob_precision: str = "float32",
@@ -145,9 +161,12 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         achieved_goal_is_observation: bool = True,
         hazan_lambda: float = 0.0,
     ):
+        if not self.__dict__.pop("_n_sampled_goal_passed", True):
+            n_sampled_goal = None
         checked = check_buffer_arguments(
             alpha=alpha,
             n_sampled_goal=n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
             max_weight_ratio=max_weight_ratio,
             hazan_lambda=hazan_lambda,
             rollout_goal_fraction=rollout_goal_fraction,
@@ -170,8 +189,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             n_envs=n_envs,
             optimize_memory_usage=optimize_memory_usage,
             handle_timeout_termination=handle_timeout_termination,
-            n_sampled_goal=n_sampled_goal,
-            goal_selection_strategy=goal_selection_strategy,
+            n_sampled_goal=checked["n_sampled_goal"],
+            goal_selection_strategy=checked["goal_selection_strategy"],
             copy_info_dict=copy_info_dict,
             frame_keys=frame_keys,
             episode_frames_capacity=episode_frames_capacity,
