@@ -5,7 +5,7 @@ Takes the VAE and the replay buffer a finished Four Rooms run saved (``bench_fou
 estimates log q twice, independently, with each estimator setting. For each it reports
 
 - ``tv``: total variation between p_skewed (alpha = -1, Eq. 3) under the two estimates (what the
-  buffer logs as ``skew/stability_tv``): 0 = the skew is density, 1 = it is noise;
+  buffer logs as ``skew/estimator_noise_tv``): 0 = the skew is density, 1 = it is noise;
 - ``noise``: mean |delta log q| between the two estimates (nats, ``skew/log_density_noise``);
 - ``ess``: effective sample size of p_skewed / number of states;
 - ``goal_entropy``: normalised 20 x 20 grid entropy (free cells) of states drawn from p_skewed;

@@ -1,6 +1,8 @@
 """Is p_skewed density or Monte-Carlo noise? Skew-Fit's goal distribution during RL.
 
-``--task four_rooms``: SAC + Skew-Fit with the bundled Four Rooms setting (zoo_configs/sac.yml).
+``--task four_rooms``: SAC + Skew-Fit with the Four Rooms setting of zoo_configs/sac.yml, at C.2's
+alpha = -1 and 1000-batch skewed VAE trainings by default; ``--alpha -2 --skewed-batches 250`` is
+the bundled entry.
 ``--task point_maze``: the same on Gymnasium-Robotics' PointMaze_UMaze-v3 (a state task from
 outside the package). ``--task visual_door``: RIG + Skew-Fit from pixels with the former ``SkewFit/VisualDoor-v0#cpu`` profile
 (ConvVAE latent 16, N = 4, alpha = -1/2, MLE 200 batches every 500 steps for 2K steps after the
@@ -10,9 +12,13 @@ trained it before) and once as Alg. 2 l. 29-30 (half uniform, half p_skewed per 
 At every VAE update it records what the buffer logs as ``skew/*`` and ``goals/*``:
 
 - ``ess_fraction``: effective sample size of p_skewed / number of stored states;
-- ``stability_tv``: total variation between p_skewed under two independent log q estimates of the
-  same VAE (on 1024 random slots): 0 = the skew is density, 1 = it is noise;
-- ``log_density_noise``: mean |delta log q| of those two estimates (nats);
+- ``estimator_noise_tv``: total variation between p_skewed under two independent log q estimates
+  of the same VAE (on 1024 random slots): the estimator's Monte-Carlo noise, 0 = the skew is
+  density, 1 = it is noise; read beside ``estimator_noise_ess_fraction`` (the ESS of those
+  weights over the slots), since a p_skewed with all its mass on one state also scores ~0;
+- ``refresh_change_tv``: total variation between the same slots' p_skewed before and after one VAE
+  training (the previous refresh against this one): how far p_skewed moves between refreshes;
+- ``log_density_noise``: mean |delta log q| of the two estimates of one VAE (nats);
 - ``skewed_entropy`` / ``visited_entropy``: normalised grid entropy of p_skewed goals / stored states.
 
 (The grid entropies exist for Four Rooms only: a latent task has no grid.)
@@ -34,14 +40,23 @@ import numpy as np
 # uniform_fraction of the VAE's batches after the MLE phase; "mle_vae" keeps MLE training throughout
 # (the reference level: p_skewed of a VAE that never saw skewed batches).
 MODES = {"p_skewed_only": 0.0, "alg2_uniform_and_p_skewed": 0.5, "mle_vae": 1.0}
-KEYS = ("skew/ess_fraction", "skew/stability_tv", "skew/log_density_noise", "goals/skewed_entropy", "goals/visited_entropy")
+KEYS = (
+    "skew/ess_fraction",
+    "skew/estimator_noise_tv",
+    "skew/estimator_noise_ess_fraction",
+    "skew/refresh_change_tv",
+    "skew/log_density_noise",
+    "goals/skewed_entropy",
+    "goals/visited_entropy",
+)
 
 
-def state_schedule(uniform_fraction: float) -> list[dict]:
-    """The Four Rooms VAE schedule (C.2: 1000 batches every 1000 steps, MLE first) with the skewed phase's batch mix."""
+def state_schedule(uniform_fraction: float, skewed_batches: int = 1000) -> list[dict]:
+    """The Four Rooms VAE schedule (C.2: 1000 batches every 1000 steps, MLE first; the entry's
+    skewed trainings are 250 batches) with the skewed phase's batch mix."""
     return [
         {"until": 1000, "every": 1000, "batches": 1000, "skew": False},
-        {"until": None, "every": 1000, "batches": 1000, "skew": True, "uniform_fraction": uniform_fraction},
+        {"until": None, "every": 1000, "batches": skewed_batches, "skew": True, "uniform_fraction": uniform_fraction},
     ]
 
 
@@ -50,7 +65,15 @@ def skewed_history(callback) -> list[dict]:
     return [{"step": h["num_timesteps"], **{k: h.get(k) for k in KEYS}} for h in callback.history if h["vae/skewed_training"]]
 
 
-def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance_samples: int = 4) -> dict:
+def run(
+    mode: str,
+    seed: int,
+    steps: int,
+    task: str = "four_rooms",
+    n_importance_samples: int = 4,
+    alpha: float = -1.0,
+    skewed_batches: int = 1000,
+) -> dict:
     if task == "visual_door":
         return run_visual_door(mode, seed, steps, n_importance_samples)
     if task == "point_maze":
@@ -80,10 +103,10 @@ def run(mode: str, seed: int, steps: int, task: str = "four_rooms", n_importance
         seed=seed,
         policy_kwargs=dict(net_arch=[256, 256], features_extractor_class=BoundedCombinedExtractor),
         replay_buffer_class=SkewFitReplayBuffer,
-        replay_buffer_kwargs=dict(alpha=-1.0),
+        replay_buffer_kwargs=dict(alpha=alpha),
     )
     fraction = MODES[mode]
-    schedule = state_schedule(fraction)
+    schedule = state_schedule(fraction, skewed_batches)
     callback = VAETrainingCallback(schedule=schedule, vae_kwargs=dict(latent_dim=8, hidden_sizes=[400, 300], decoder_std=0.1))
     start = time.time()
     model.learn(steps, callback=callback)
@@ -200,9 +223,15 @@ def main() -> None:
     parser.add_argument("--task", choices=["four_rooms", "visual_door", "point_maze"], default="four_rooms")
     parser.add_argument("--modes", nargs="+", choices=list(MODES), default=["p_skewed_only", "alg2_uniform_and_p_skewed"])
     parser.add_argument("--n-importance-samples", type=int, default=4, help="visual_door: N of log q (#cpu: 4; Table 2: 10)")
+    parser.add_argument("--alpha", type=float, default=-1.0, help="four_rooms: the buffer's alpha (the entry: -2)")
+    parser.add_argument(
+        "--skewed-batches", type=int, default=1000, help="four_rooms: batches per skewed VAE training (the entry: 250)"
+    )
     parser.add_argument("--out", default=None, help="default: benchmarks/results/skew_stability_<task>[_n<N>].json")
     args = parser.parse_args()
     suffix = f"_n{args.n_importance_samples}" if args.task == "visual_door" and args.n_importance_samples != 4 else ""
+    if args.task == "four_rooms" and (args.alpha, args.skewed_batches) != (-1.0, 1000):
+        suffix = f"_alpha{args.alpha:g}_b{args.skewed_batches}"
     args.out = args.out or f"benchmarks/results/skew_stability_{args.task}{suffix}.json"
     runs = [(m, s) for m in args.modes for s in args.seeds]
     with ProcessPoolExecutor(args.jobs) as pool:
@@ -213,13 +242,15 @@ def main() -> None:
                 [args.steps] * len(runs),
                 [args.task] * len(runs),
                 [args.n_importance_samples] * len(runs),
+                [args.alpha] * len(runs),
+                [args.skewed_batches] * len(runs),
             )
         )
     os.makedirs(os.path.dirname(args.out) or ".", exist_ok=True)
     with open(args.out, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
     env_id = {
-        "four_rooms": "SkewFit/FourRooms-v0",
+        "four_rooms": f"SkewFit/FourRooms-v0 (alpha = {args.alpha:g}, {args.skewed_batches}-batch skewed trainings)",
         "point_maze": "PointMaze_UMaze-v3",
         "visual_door": f"SkewFit/VisualDoor-v0#cpu, N = {args.n_importance_samples}",
     }[args.task]

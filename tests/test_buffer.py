@@ -133,22 +133,56 @@ class NoisyDensity(QuadraticDensity):
         return exact + th.as_tensor(self.rng.normal(0.0, self.noise, len(x)), dtype=exact.dtype)
 
 
-def test_stability_diagnostic_separates_density_from_noise():
-    buf, venv = make_buffer(alpha=-1.0, seed=0, stability_samples=64)
+def test_estimator_noise_diagnostic_separates_density_from_noise():
+    buf, venv = make_buffer(alpha=-1.0, seed=0, estimator_noise_samples=64)
     fill([buf], venv, 150)
     exact = buf.refresh(QuadraticDensity((N_BITS,)))
     # The same model twice: identical estimates, p_skewed is pure signal.
-    assert exact["stability_tv"] == pytest.approx(0.0, abs=1e-12) and exact["log_density_noise"] == 0.0
+    assert exact["estimator_noise_tv"] == pytest.approx(0.0, abs=1e-12) and exact["log_density_noise"] == 0.0
     noisy = buf.refresh(NoisyDensity((N_BITS,), noise=20.0))
     # Noise of 20 nats swamps a density spread of 4 nats: the two estimates pick different favourites.
-    assert noisy["stability_tv"] > 0.8 and noisy["log_density_noise"] > 10
+    assert noisy["estimator_noise_tv"] > 0.8 and noisy["log_density_noise"] > 10
     mild = buf.refresh(NoisyDensity((N_BITS,), noise=0.05))
-    assert mild["stability_tv"] < 0.1
-    off, _ = make_buffer(alpha=-1.0, stability_samples=0)
+    assert mild["estimator_noise_tv"] < 0.1
+    off, _ = make_buffer(alpha=-1.0, estimator_noise_samples=0)
     fill([off], venv, 50)
-    assert "stability_tv" not in off.refresh(QuadraticDensity((N_BITS,)))
+    assert "estimator_noise_tv" not in off.refresh(QuadraticDensity((N_BITS,)))
     # Nothing is skewed in the MLE phase, so nothing to measure.
-    assert "stability_tv" not in buf.refresh(QuadraticDensity((N_BITS,)), skew=False)
+    assert "estimator_noise_tv" not in buf.refresh(QuadraticDensity((N_BITS,)), skew=False)
+
+
+def test_estimator_noise_is_read_beside_its_ess():
+    buf, venv = make_buffer(alpha=-1.0, seed=0, estimator_noise_samples=64)
+    fill([buf], venv, 150)
+    spread = buf.refresh(QuadraticDensity((N_BITS,)))
+    # log q = -1000 ||x||^2: with alpha = -1 all of p_skewed sits on the states with the most bits set.
+    degenerate = buf.refresh(QuadraticDensity((N_BITS,), scale=1000.0))
+    # Both score no noise; only the ESS tells that the degenerate one puts its mass on few states.
+    assert spread["estimator_noise_tv"] == degenerate["estimator_noise_tv"] == pytest.approx(0.0, abs=1e-12)
+    assert degenerate["estimator_noise_ess_fraction"] < 0.5 * spread["estimator_noise_ess_fraction"]
+    assert 0.0 < degenerate["estimator_noise_ess_fraction"] < 1.0
+
+
+def test_refresh_change_compares_the_same_slots_across_two_models():
+    buf, venv = make_buffer(alpha=-1.0, seed=0, estimator_noise_samples=0)
+    fill([buf], venv, 100)
+    first = buf.refresh(QuadraticDensity((N_BITS,)))
+    assert "refresh_change_tv" not in first  # nothing estimated before
+    n_first = int(first["n_states"])
+    fill([buf], venv, 40)
+    same = buf.refresh(QuadraticDensity((N_BITS,)))
+    # The same model: no change; only the slots estimated by both refreshes are compared.
+    assert same["refresh_change_tv"] == pytest.approx(0.0, abs=1e-12)
+    assert same["refresh_change_slots"] == n_first < same["n_states"]
+    valid = buf.valid_slots()
+    b_idx, e_idx = np.unravel_index(valid, buf.ep_length.shape)
+    before = skew_weights(buf.log_density[b_idx, e_idx], -1.0)
+    moved = buf.refresh(QuadraticDensity((N_BITS,), scale=3.0))
+    after = skew_weights(buf.log_density[b_idx, e_idx], -1.0)
+    assert moved["refresh_change_tv"] == pytest.approx(0.5 * np.abs(before - after).sum(), rel=1e-9)
+    assert moved["refresh_change_tv"] > 0.01
+    # Nothing skewed, nothing to compare.
+    assert "refresh_change_tv" not in buf.refresh(QuadraticDensity((N_BITS,)), skew=False)
 
 
 class NonFiniteDensity(QuadraticDensity):
@@ -159,7 +193,7 @@ class NonFiniteDensity(QuadraticDensity):
 
 
 def test_nan_and_inf_estimates_are_never_drawn():
-    buf, venv = make_buffer(alpha=-1.0, seed=0, refresh_chunk_size=10_000, stability_samples=0)
+    buf, venv = make_buffer(alpha=-1.0, seed=0, refresh_chunk_size=10_000, estimator_noise_samples=0)
     fill([buf], venv, 100)
     stats = buf.refresh(NonFiniteDensity((N_BITS,)))
     assert stats["n_unusable_log_density"] == 2.0
@@ -221,7 +255,7 @@ def test_sampling_before_first_episode_raises():
         (dict(skewed_goal_fraction=-0.1, rollout_goal_fraction=0.8), "skewed_goal_fraction"),
         (dict(density_estimator="mc"), "density_estimator"),
         (dict(n_importance_samples=0), "n_importance_samples"),
-        (dict(stability_samples=-1), "stability_samples"),
+        (dict(estimator_noise_samples=-1), "estimator_noise_samples"),
         (dict(alpha=float("-inf")), "alpha must be a number <= 0 and finite"),
         (dict(n_sampled_goal=-1), "n_sampled_goal must be an integer >= 0"),
         (dict(n_sampled_goal=True), "n_sampled_goal must be an integer >= 0"),

@@ -220,13 +220,15 @@ def test_skew_phase_batches_mix_uniform_and_p_skewed_samples(tmp_path):
     assert calls == [(64, False)] * 2
 
 
-def test_logged_stability_of_p_skewed(tmp_path):
+def test_logged_noise_and_change_of_p_skewed(tmp_path):
     th.manual_seed(0)
     model, callback, _ = make_model(tmp_path)
     model.learn(1300, callback=callback)
     last = callback.history[-1]
     assert last["vae/skewed_training"] == 1.0
-    assert 0.0 <= last["skew/stability_tv"] <= 1.0 and last["skew/log_density_noise"] >= 0.0
+    assert 0.0 <= last["skew/estimator_noise_tv"] <= 1.0 and last["skew/log_density_noise"] >= 0.0
+    assert 0.0 < last["skew/estimator_noise_ess_fraction"] <= 1.0
+    assert 0.0 <= last["skew/refresh_change_tv"] <= 1.0 and last["skew/refresh_change_slots"] >= 2
     assert last["skew/n_unusable_log_density"] == 0.0
 
 

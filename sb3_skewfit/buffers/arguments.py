@@ -164,9 +164,9 @@ def _density_estimator(value: Any) -> str:
     return value
 
 
-def _stability_samples(value: Any) -> int:
+def _estimator_noise_samples(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ValueError(f"stability_samples must be an integer >= 0 (0 disables the diagnostic), got {value!r}")
+        raise ValueError(f"estimator_noise_samples must be an integer >= 0 (0 disables the diagnostic), got {value!r}")
     return int(value)
 
 
@@ -212,7 +212,7 @@ _CHECKS: dict[str, Callable[[Any], Any]] = {
     "log_prob_precision": _one_of("log_prob_precision", LOG_PROB_PRECISIONS),
     "refresh_chunk_size": _refresh_chunk_size,
     "prior_pool_size": int,
-    "stability_samples": _stability_samples,
+    "estimator_noise_samples": _estimator_noise_samples,
     "observation_space": _goal_observation_space,
     "latent_observation_space": _latent_observation_space,
     "prior_goal_distribution": _one_of("prior_goal_distribution", PRIOR_GOAL_DISTRIBUTIONS),

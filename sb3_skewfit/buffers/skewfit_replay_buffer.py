@@ -97,11 +97,14 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
         clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
         (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
-    :param stability_samples: at each skewed refresh, this many random slots get a second,
-        independent estimate of log q; ``refresh_stats`` then holds ``stability_tv``, the total
-        variation between p_skewed restricted to those slots under the two estimates (0: the skew
-        is density, not Monte-Carlo noise; 1: it is noise), and ``log_density_noise``, their mean
-        absolute difference in nats. 0 disables it
+    :param estimator_noise_samples: at each skewed refresh, this many random slots get a second,
+        independent estimate of log q from the same model; ``refresh_stats`` then holds
+        ``estimator_noise_tv``, the total variation between p_skewed restricted to those slots
+        under the two estimates: the Monte-Carlo noise of the log q estimator for one fixed model
+        (0: the skew is density; 1: it is noise), not a change between refreshes. Read it beside
+        ``estimator_noise_ess_fraction`` (the ESS of those weights over the slots): a p_skewed
+        with all its mass on one state under both estimates also scores ~0. Also
+        ``log_density_noise``, the mean absolute difference of the estimates in nats. 0 disables it
     :param seed: seed of the SIR random generator; None derives one from the state of numpy's
         global RNG (which SB3 seeds from the model's seed before it builds the buffer) without
         drawing from it (:func:`~sb3_skewfit.seeding.make_generator`)
@@ -154,7 +157,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         refresh_chunk_size: int = 4096,
         prior_pool_size: int = 10_000,
         max_weight_ratio: float | None = None,
-        stability_samples: int = 1024,
+        estimator_noise_samples: int = 1024,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -178,7 +181,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             log_prob_precision=log_prob_precision,
             refresh_chunk_size=refresh_chunk_size,
             prior_pool_size=prior_pool_size,
-            stability_samples=stability_samples,
+            estimator_noise_samples=estimator_noise_samples,
         )
         super().__init__(
             buffer_size,
@@ -205,7 +208,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         self.log_prob_precision: str = checked["log_prob_precision"]
         self.refresh_chunk_size: int = checked["refresh_chunk_size"]
         self.prior_pool_size: int = checked["prior_pool_size"]
-        self.stability_samples: int = checked["stability_samples"]
+        self.estimator_noise_samples: int = checked["estimator_noise_samples"]
         # Never a draw from numpy's global generator: HER-configured, this buffer must reproduce
         # HerReplayBuffer's run under the same model seed exactly.
         self.rng = make_generator(seed)
@@ -274,6 +277,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             self.skew_active = bool(skew) and self.alpha != 0.0
             if self._log_density_needed:
                 log_q = self._estimate_log_density(density_model, b_idx, e_idx)
+                previous = self.log_density[b_idx, e_idx].copy()  # the last refresh's model; NaN: new slots
                 self.log_density[b_idx, e_idx] = log_q
                 self._log_density_fill = float(np.mean(log_q))
             else:
@@ -286,7 +290,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
                 stats["ess"] = effective_sample_size(w)
                 stats["ess_fraction"] = stats["ess"] / valid.size
                 stats["weight_entropy"] = weight_entropy(w, normalise=True)
-                stats.update(self._stability(density_model, b_idx, e_idx, log_q))
+                stats.update(self._estimator_noise(density_model, b_idx, e_idx, log_q))
+                stats.update(self._refresh_change(previous, log_q))
             else:
                 self._sir = SIRSampler(valid)
                 stats["ess"] = float(valid.size)
@@ -317,20 +322,36 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         """Draw the pool of prior goals (:meth:`sample_prior_goals`) from a new model."""
         self.prior_goals = self._sample_prior_pool(model)
 
-    def _stability(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray, log_q: np.ndarray) -> dict[str, float]:
-        """Refresh-to-refresh stability of p_skewed: a second independent log q estimate on a
-        random subset of the slots, compared with the first (see ``stability_samples``)."""
-        m = min(self.stability_samples, b_idx.size)
+    def _estimator_noise(
+        self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray, log_q: np.ndarray
+    ) -> dict[str, float]:
+        """Monte-Carlo noise of p_skewed for one fixed model: a second independent log q estimate
+        on a random subset of the slots, compared with the first (see ``estimator_noise_samples``)."""
+        m = min(self.estimator_noise_samples, b_idx.size)
         if m < 2:
             return {}
         pick = self.rng.choice(b_idx.size, size=m, replace=False)
         again = self._estimate_log_density(model, b_idx[pick], e_idx[pick])
-        first, second = skew_weights(log_q[pick], self.alpha), skew_weights(again, self.alpha)
         cap = self.max_weight_ratio
+        first = truncate_weights(skew_weights(log_q[pick], self.alpha), cap)
+        second = truncate_weights(skew_weights(again, self.alpha), cap)
         return {
-            "stability_tv": total_variation(truncate_weights(first, cap), truncate_weights(second, cap)),
+            "estimator_noise_tv": total_variation(first, second),
+            "estimator_noise_ess_fraction": effective_sample_size(first) / m,
             "log_density_noise": float(np.mean(np.abs(log_q[pick] - again))),
         }
+
+    def _refresh_change(self, previous: np.ndarray, log_q: np.ndarray) -> dict[str, float]:
+        """How much p_skewed moved from the last refresh to this one (the model trained in between):
+        the total variation between p_skewed under the two refreshes' log q, restricted to the
+        slots both estimated; none before a second skewed estimate exists."""
+        both = np.isfinite(previous) & np.isfinite(log_q)
+        if both.sum() < 2:
+            return {}
+        cap = self.max_weight_ratio
+        before = truncate_weights(skew_weights(previous[both], self.alpha), cap)
+        after = truncate_weights(skew_weights(log_q[both], self.alpha), cap)
+        return {"refresh_change_tv": total_variation(before, after), "refresh_change_slots": float(both.sum())}
 
     def _check_density_model(self, model: DensityModel) -> None:
         goal_shape = self.density_space.shape
