@@ -1,7 +1,7 @@
-# Lint, format, type-check and test, as Stable-Baselines3's Makefile has them.
+# Lint, format, type-check, test and build the documentation, as Stable-Baselines3's Makefile has them.
 LINT_PATHS = sb3_skewfit/ tests/ benchmarks/ tools/
 
-.PHONY: lint format check-codestyle type test commit-checks
+.PHONY: lint format check-codestyle type test doc commit-checks
 
 lint:
 	# stop the build on syntax errors and undefined names, then the full rule set
@@ -21,5 +21,10 @@ type:
 
 test:
 	MUJOCO_GL=egl python -m pytest tests -q
+
+# The site in docs/_build/html; any warning fails it. The notebooks are executed into it with their
+# small budget (pip install ".[docs]").
+doc:
+	SB3_SKEWFIT_NOTEBOOK_BUDGET=small MUJOCO_GL=egl sphinx-build -W --keep-going -b html docs docs/_build/html
 
 commit-checks: format type lint

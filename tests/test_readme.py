@@ -34,8 +34,12 @@ def test_readme_test_command_is_the_ci_command():
     ci_lines = [line for line in ci_lines if line and not line.startswith("#")]
     match = re.search(r"```bash\n(pip install torch==[^\n]*&& (python -m pytest[^\n`]*))\n```", README.read_text())
     assert match, "the README's test command block is missing"
-    # CI ends with exactly the README's test command ...
-    assert ci_lines[-1] == match.group(2).strip()
+    # CI runs exactly the README's test command, once, and after it only builds the documentation ...
+    test_command = match.group(2).strip()
+    assert ci_lines.count(test_command) == 1, "CI does not run the README's test command exactly once"
+    assert [line for line in ci_lines if "pytest" in line] == [test_command]
+    after = ci_lines[ci_lines.index(test_command) + 1 :]
+    assert after == ['python -m pip install -q ".[docs]"', "make doc"], f"CI does more after the tests than the docs: {after}"
     # ... after installing what the README installs: the same torch pin, then the test extras.
     torch_pin = re.search(r"torch==[\d.]+", match.group(1)).group(0)
     assert f"python -m pip install -q {torch_pin}" in ci_lines
