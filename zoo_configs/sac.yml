@@ -10,30 +10,30 @@
 #
 # Visual tasks: log_prob_precision='auto' runs the decoder pass of the log q estimate (App. C.1) in
 # bfloat16 where the device does so natively (CUDA, CPUs with AMX), float32 elsewhere.
-# Not in the paper (a numerical choice): 2.4x faster refreshes, per-state error about 0.03 nats against
-# the 1.4-1.8 nats of Monte-Carlo noise of N = 10 (benchmarks/RESULTS.md).
+# Not in the paper (a numerical choice): faster refreshes, with a per-state error far below the
+# Monte-Carlo noise of the N = 10 estimate (measured: docs/measurements.md).
 #
 # Visual tasks, VAE: the ConvVAE trains on the identity-variance Gaussian NLL of App. C.5 (0.5 x the
 # squared error summed over pixels) with beta = 1 (1.5 for pickup) instead of Table 3's 20 (30). Table 3's
 # betas go with the 2019 code's per-pixel MEAN squared error; with either loss, beta 20 collapsed the
-# posterior on these scenes (KL 0.0001 nats, no latent used, after 2,000 batches of door frames), and
-# a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
+# posterior on these scenes (no latent used), and a policy on collapsed latents cannot learn
+# (measured: docs/deviations.md).
 
 SkewFit/FourRooms-v0: &four_rooms
-  n_timesteps: 40000               # not in the paper: what the main job affords in 15 min on two CPU cores
+  n_timesteps: 40000               # not in the paper: about a quarter of an hour on two CPU cores (docs/measurements.md)
   env_kwargs:
     # Not in the paper (it gives no Four Rooms RL reward): -1 until within the 0.5 success radius.
     # With the env's dense -distance the policy settled at the wall nearest a goal in the far room
-    # (SAC + HER, 20K steps: far-room success 0.22 dense vs 0.43 sparse; benchmarks/RESULTS.md).
+    # (docs/deviations.md).
     reward_type: sparse
   policy: MultiInputPolicy
-  # Deviation: [256, 256] instead of Table 2's [400, 300] (1.5x faster steps); inputs mapped from
+  # Deviation: [256, 256] instead of Table 2's [400, 300] (faster steps); inputs mapped from
   # the [-10, 10]^2 bounds onto [-1, 1] (fixed, not a running normaliser; not in the paper).
   policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
   learning_rate: !!float 1e-3      # the 2019 code's SAC learning rate
   gamma: 0.95                      # deviation from Table 2's 0.99: a 20-step episode solved in 1-3 steps
   # Not in the paper: SAC's default target entropy -dim(A) = -2 kept the policy too noisy for the
-  # 0.5 success radius (median final distance 0.45 vs 0.30 at 10K steps, SAC + HER).
+  # 0.5 success radius (docs/deviations.md).
   target_entropy: -6.0
   batch_size: 256                  # deviation: Table 2's 1024 is for the visual tasks; 256 keeps CPU runs short
   buffer_size: 100000              # Table 2
@@ -44,8 +44,8 @@ SkewFit/FourRooms-v0: &four_rooms
   # C.3 / Alg. 2: 20% rollout goals, 30% future, 50% from the exploration goal distribution
   # (p_skewed over the buffer); N = 10 latents for log q (C.1). Deviation: alpha = -2 instead of
   # the -1 of the App. C.2 oracle (Table 3: -1 / -0.5 for the visual tasks). With -1 the far room,
-  # two doorways from the start, was reached late (5 seeds, 40K steps: success 0.774, cells
-  # visited 0.90); with -2: 0.832 and 0.95 (benchmarks/RESULTS.md).
+  # two doorways from the start, was reached late (docs/deviations.md; both side by side:
+  # docs/results/four_rooms_rl.md).
   replay_buffer_kwargs: &four_rooms_buffer {alpha: -2.0, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
@@ -54,8 +54,8 @@ SkewFit/FourRooms-v0: &four_rooms
     - sb3_skewfit.callbacks.VAETrainingCallback:
         # C.2: batches of 256, every 1000 steps, the first (MLE) training 1000 batches; after it each
         # batch is half uniform, half p_skewed (Alg. 2 l. 29-30). Deviation: the skewed trainings are
-        # 250 batches instead of C.2's 1000 (the VAE is warm-started; this frees a quarter of the
-        # wall time for 40K instead of 30K RL steps; benchmarks/RESULTS.md).
+        # 250 batches instead of C.2's 1000 (the VAE is warm-started; the time saved pays for 40K
+        # instead of 30K RL steps; docs/deviations.md).
         schedule:
           - {until: 1000, every: 1000, batches: 1000, skew: false}
           - {until: null, every: 1000, batches: 250, skew: true}
@@ -88,9 +88,8 @@ SkewFit/FourRooms-v0#her:
 # ---------------------------------------------------------------------------------------------
 # Visual tasks from 48x48 pixels (App. C.4 Alg. 2, C.5, D): RIG + Skew-Fit (the env id entries),
 # RIG (#rig) and RIG + Hazan et al. (#hazan, C.3).
-# No smaller CPU profile: batch 128 x 1 with a short VAE schedule did not learn the door in 20K-50K
-# steps (3 seeds), while these Table 2 settings did by 30K, about 85 min per run on one CPU core
-# (benchmarks/RESULTS.md, "Visual Door at the paper's settings"). Tests shrink them with -params.
+# No smaller CPU profile: smaller batches with a short VAE schedule did not learn the door, these
+# Table 2 settings do (docs/results/visual_door.md, docs/archive.md). Tests shrink them with -params.
 # The policy sees VAE latents (LatentGoalVecEnv); the buffer stores the frames once and rewards are
 # -||z' - z_g|| recomputed from the current latents (Alg. 2 l. 16). Relabelling (C.3, Alg. 2 l. 14-15):
 # 20% rollout goals, 30% future, 50% from the task's exploration goal distribution (Table 3 "Sample
@@ -102,7 +101,7 @@ SkewFit/VisualDoor-v0: &visual_door
   n_timesteps: 100000              # not in the paper: about the 2019 code's door run (~95K steps)
   policy: MultiInputPolicy
   # Table 2: [400, 300] ReLU policy and Q-function. Adam with its fused kernel (the same update, one
-  # kernel for all parameters): 46 against 50 ms per SAC update at batch 1024 on two CPU cores.
+  # kernel for all parameters): faster per SAC update (docs/measurements.md).
   policy_kwargs: "dict(net_arch=[400, 300], optimizer_kwargs=dict(fused=True))"
   learning_rate: !!float 1e-3      # not in the paper: the 2019 code's SAC learning rate
   tau: 0.001                       # not in the paper: the 2019 code's target smoothing
@@ -211,13 +210,12 @@ SkewFit/Door-v0: &door_state
   n_timesteps: 30000               # not in the paper: about 10 min on one CPU core
   # Reward: the env's default, minus the distance of the whole state vector (hand and object), the
   # state analogue of RIG's latent distance and of the 2019 door's "angle_diff_and_hand_distance".
-  # Minus the task metric alone (#her-metric) reached the same final metric (benchmarks/RESULTS.md).
+  # Minus the task metric alone: #her-metric (docs/results/state_references.md).
   env_kwargs: {reward_type: dense}
   policy: MultiInputPolicy
   # Deviation: [256, 256] instead of Table 2's [400, 300]; inputs mapped from the goal boxes onto
-  # [-1, 1] (fixed bounds, not in the paper): the hand box is centimetres wide. With it SAC + HER
-  # meets the door / pusher / pickup targets from 15K steps (3 seeds); with raw coordinates it ended
-  # at door 0.078 rad, pusher 0.047 m after 30K (seed 0; benchmarks/RESULTS.md, "State references").
+  # [-1, 1] (fixed bounds, not in the paper): the hand box is centimetres wide; with raw coordinates
+  # SAC + HER ended further from the goals (docs/deviations.md).
   policy_kwargs: "dict(net_arch=[256, 256], features_extractor_class=sb3_skewfit.policies.BoundedCombinedExtractor)"
   learning_rate: !!float 1e-3      # the 2019 code's SAC learning rate
   gamma: 0.99                      # Table 2
@@ -264,26 +262,24 @@ SkewFit/Pusher-v0: &pusher_state
   monitor_kwargs: "dict(info_keywords=('is_success', 'puck_distance'))"
   # Table 3 (pusher): alpha = -1. Deviation (the paper has no clipping): p_skewed truncated so no
   # state gets more than 10x its uniform share. Untruncated, it sat on one state at the end of
-  # training (ESS 1 of 29K states: a log q outlier 56 nats below the rest), so every exploration
-  # goal and half of the relabelling were that state; truncated, ESS 0.42 and the final puck
-  # distance 0.050 against 0.060 m (seed 0; benchmarks/RESULTS.md, "p_skewed on the state tasks").
+  # training (a log q outlier), so every exploration goal and half of the relabelling were that
+  # state (docs/deviations.md).
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
 SkewFit/Pusher-v0#metric:
   <<: *pusher_state
-  # The state Skew-Fit pusher that meets the 0.04 m target: deviation, reward minus the puck
-  # distance alone (the 2019 code's "puck_distance"; the env id entry's is minus the whole state's
-  # distance, whose hand term dominates: p_skewed spreads the hand goals 3x wider than the env's).
-  # 3 seeds: 0.047 +- 0.012 m at 30K, 0.031 +- 0.008 m at 60K; the env id entry 0.044 m at 90K
-  # (seed 0; benchmarks/RESULTS.md, "State Skew-Fit on Pusher and Pickup").
+  # Deviation using task knowledge: the reward is minus the puck distance alone, the evaluation
+  # metric itself (the 2019 code's "puck_distance"; the env id entry's is minus the whole state's
+  # distance, whose hand term dominates: p_skewed spreads the hand goals wider than the env's).
+  # Results: docs/results/state_references.md.
   n_timesteps: 60000
   env_kwargs: {reward_type: metric}
 
 SkewFit/Pusher-v0#prior:
   <<: *pusher_state
   # Table 3 (pusher): exploration goals and half of the relabelling from q_phi^G (samples of the
-  # VAE, itself trained on p_skewed), not stored states: the 2019 push config's goal source. On the
-  # state it ended at 0.073 m against 0.050 m from p_skewed (seed 0, 30K; benchmarks/RESULTS.md).
+  # VAE, itself trained on p_skewed), not stored states: the 2019 push config's goal source
+  # (results: docs/results/state_references.md).
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10, skewed_goal_fraction: 0.0, prior_goal_fraction: 0.5}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
@@ -303,18 +299,15 @@ SkewFit/Pusher-v0#her-metric:
 SkewFit/Pickup-v0: &pickup_state
   <<: *door_state
   monitor_kwargs: "dict(info_keywords=('is_success', 'object_distance'))"
-  # Table 3 (pickup): alpha = -1; truncated as the pusher's (untruncated: ESS 2 of 29K states at
-  # the end; final object distance 0.013 against 0.021 m truncated / not, seed 0).
+  # Table 3 (pickup): alpha = -1; truncated as the pusher's, for the same reason (docs/deviations.md).
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -1.0, max_weight_ratio: 10}
 
 SkewFit/Pickup-v0#alpha-2:
   <<: *pickup_state
-  # The state Skew-Fit pickup that meets the 0.01 m target: deviation, alpha = -2 (Table 3: -1) and
-  # p_skewed capped at 100x the uniform share (the env id entry: 10x). With the entry's skew the
-  # buffer never held the cube above 8 cm in 120K steps (the env's goals: 29% above 9 cm, where all
-  # its misses were); with this skew 3-8% of the stored states hold it above 9 cm. 3 seeds at 60K:
-  # 0.003 +- 0.001 m against the entry's 0.017 +- 0.009 (benchmarks/RESULTS.md, "State Skew-Fit on
-  # Pusher and Pickup").
+  # Deviation designed from the heights of the missed evaluation goals (task knowledge): alpha = -2
+  # (Table 3: -1) and p_skewed capped at 100x the uniform share (the env id entry: 10x). With the
+  # entry's skew the buffer never held the cube as high as the highest evaluation goals, where all
+  # its misses were (docs/results/state_references.md).
   n_timesteps: 60000
   replay_buffer_kwargs: {<<: *state_buffer, alpha: -2.0, max_weight_ratio: 100}
 
@@ -364,7 +357,7 @@ SkewFit/AntGoal-v0: &ant
           hidden_sizes: [400, 300] # not in Table 4: C.2's MLP VAE
           input_low: [-5.0, -5.0]  # not in the paper: affine scaling of torso positions to [-1, 1]
           input_high: [5.0, 5.0]
-          decoder_std: 0.02        # not in the paper: 0.1 m in world units (at 0.5 m one of the 2 latents went unused on random-action positions)
+          decoder_std: 0.02        # not in the paper: 0.1 m in world units (docs/deviations.md)
 
 # alpha = 0: the same system without skew (MLE density model, uniform buffer goals).
 SkewFit/AntGoal-v0#mle:

@@ -11,17 +11,17 @@
 #
 # Visual tasks: log_prob_precision='auto' runs the decoder pass of the log q estimate (App. C.1) in
 # bfloat16 where the device does so natively (CUDA, CPUs with AMX), float32 elsewhere.
-# Not in the paper (a numerical choice): 2.4x faster refreshes, per-state error about 0.03 nats against
-# the 1.4-1.8 nats of Monte-Carlo noise of N = 10 (benchmarks/RESULTS.md).
+# Not in the paper (a numerical choice): faster refreshes, with a per-state error far below the
+# Monte-Carlo noise of the N = 10 estimate (measured: docs/measurements.md).
 #
 # Visual tasks, VAE: the ConvVAE trains on the identity-variance Gaussian NLL of App. C.5 (0.5 x the
 # squared error summed over pixels) with beta = 1 (1.5 for pickup) instead of Table 3's 20 (30). Table 3's
 # betas go with the 2019 code's per-pixel MEAN squared error; with either loss, beta 20 collapsed the
-# posterior on these scenes (KL 0.0001 nats, no latent used, after 2,000 batches of door frames), and
-# a policy on collapsed latents cannot learn (benchmarks/RESULTS.md).
+# posterior on these scenes (no latent used), and a policy on collapsed latents cannot learn
+# (measured: docs/deviations.md).
 
 SkewFit/FourRooms-v0: &four_rooms
-  n_timesteps: 30000               # not in the paper: what the main job affords on two CPU cores
+  n_timesteps: 30000               # not in the paper: sized for a short run on two CPU cores
   env_kwargs:
     reward_type: sparse            # the task as the SAC entry defines it (see sac.yml; not in the paper)
   policy: MultiInputPolicy
@@ -72,9 +72,8 @@ SkewFit/FourRooms-v0#her:
 # the entries mirror sac.yml, plus TD3's Gaussian exploration noise. App. C.4 Alg. 2, C.5, D:
 # RIG + Skew-Fit (the env id entries),
 # RIG (#rig) and RIG + Hazan et al. (#hazan, C.3).
-# No smaller CPU profile: batch 128 x 1 with a short VAE schedule did not learn the door in 20K-50K
-# steps (3 seeds), while these Table 2 settings did by 30K, about 85 min per run on one CPU core
-# (benchmarks/RESULTS.md, "Visual Door at the paper's settings"). Tests shrink them with -params.
+# No smaller CPU profile: smaller batches with a short VAE schedule did not learn the door, these
+# Table 2 settings do (docs/results/visual_door.md, docs/archive.md). Tests shrink them with -params.
 # The policy sees VAE latents (LatentGoalVecEnv); the buffer stores the frames once and rewards are
 # -||z' - z_g|| recomputed from the current latents (Alg. 2 l. 16). Relabelling (C.3, Alg. 2 l. 14-15):
 # 20% rollout goals, 30% future, 50% from the task's exploration goal distribution (Table 3 "Sample
@@ -86,7 +85,7 @@ SkewFit/VisualDoor-v0: &visual_door
   n_timesteps: 100000              # not in the paper: about the 2019 code's door run (~95K steps)
   policy: MultiInputPolicy
   # Table 2: [400, 300] ReLU policy and Q-function. Adam with its fused kernel (the same update, one
-  # kernel for all parameters): 46 against 50 ms per SAC update at batch 1024 on two CPU cores.
+  # kernel for all parameters): faster per SAC update (docs/measurements.md).
   policy_kwargs: "dict(net_arch=[400, 300], optimizer_kwargs=dict(fused=True))"
   learning_rate: !!float 1e-3      # not in the paper: the 2019 code's learning rate
   tau: 0.001                       # not in the paper: the 2019 code's target smoothing
