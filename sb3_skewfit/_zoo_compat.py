@@ -10,6 +10,8 @@ a training run. setup.cfg bounds rl_zoo3 to the versions checked.
 
 from __future__ import annotations
 
+import os
+import re
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -41,6 +43,55 @@ def run_train(manager_class: type, argv: list[str]) -> None:
         rl_zoo3.train.train()
     finally:
         rl_zoo3.train.ExperimentManager, sys.argv = saved  # type: ignore[misc]
+
+
+def claim_run_folder(manager: Any) -> None:
+    """Create the run folder ``manager.save_path`` exclusively (then ``manager.params_path`` in it),
+    taking the next free run number if another run took this one.
+
+    ``ExperimentManager.__init__`` names the folder ``<log_path>/<env_name>_<N><uuid_str>``, N one
+    more than ``get_latest_run_id``, and ``create_log_folder`` makes it later with
+    ``os.makedirs(params_path, exist_ok=True)``: two runs started together could take the same N.
+    Nothing reads ``save_path`` / ``params_path`` before ``create_log_folder``, so both are
+    updated here. ``os.mkdir`` fails if the folder exists: the folder is this run's alone.
+    """
+    from rl_zoo3.utils import get_latest_run_id
+
+    env_name = str(manager.env_name)
+    match = re.fullmatch(rf"{re.escape(env_name)}_(\d+)(.*)", os.path.basename(manager.save_path))
+    if match is None:  # a save_path not of rl_zoo3's form: as rl_zoo3 makes it
+        os.makedirs(manager.params_path, exist_ok=True)
+        return
+    number, suffix = int(match.group(1)), match.group(2)
+    os.makedirs(manager.log_path, exist_ok=True)
+    while True:
+        try:
+            os.mkdir(manager.save_path)
+            break
+        except FileExistsError:
+            number = max(number + 1, get_latest_run_id(manager.log_path, manager.env_name) + 1)
+            manager.save_path = os.path.join(manager.log_path, f"{env_name}_{number}{suffix}")
+            manager.params_path = f"{manager.save_path}/{env_name}"
+    os.makedirs(manager.params_path, exist_ok=True)
+
+
+def final_save_writes(manager: Any, model: Any) -> list[tuple[str, str, Callable[[str], Any]]]:
+    """The files ``ExperimentManager.save_trained_model`` writes, as ``(key, path, write)`` for
+    :func:`sb3_skewfit.checkpoints.write_set`, the model last.
+
+    rl_zoo3 writes ``<save_path>/<env_name>.zip`` (``model.save``), with ``save_replay_buffer``
+    ``<save_path>/replay_buffer.pkl`` (``model.save_replay_buffer``) and with ``normalize``
+    ``<params_path>/vecnormalize.pkl`` (the model's VecNormalize), each in place.
+    """
+    writes: list[tuple[str, str, Callable[[str], Any]]] = []
+    if hasattr(model, "save_replay_buffer") and manager.save_replay_buffer:
+        writes.append(("replay_buffer", os.path.join(manager.save_path, "replay_buffer.pkl"), model.save_replay_buffer))
+    if manager.normalize:
+        vec_normalize = model.get_vec_normalize_env()
+        assert vec_normalize is not None
+        writes.append(("vecnormalize", os.path.join(manager.params_path, "vecnormalize.pkl"), vec_normalize.save))
+    writes.append(("model", os.path.join(manager.save_path, f"{manager.env_name}.zip"), model.save))
+    return writes
 
 
 @contextmanager

@@ -9,33 +9,44 @@ temporary name and renamed into place, so a process killed at any moment leaves 
 state or the complete new file, never a truncated one; a set without its marker is incomplete and
 is never resumed from.
 
+The save at the end of a run (and after SIGTERM / Ctrl-C) follows the same rules: ``replay_buffer.pkl``,
+``vae.pt``, ``<ENV>/vecnormalize.pkl`` and ``<ENV>.zip``, each atomic, then ``<ENV>.complete``, which
+lists them with the step count (:func:`final_save`).
+
 :class:`SetCheckpointCallback` writes the sets (SB3's ``CheckpointCallback`` arguments, plus
-``keep_last``); :func:`resolve_resume` picks the set to resume from.
+``keep_last``), :func:`write_set` writes any set, :func:`resolve_resume` picks the save to resume
+from and :func:`remove_leftovers` deletes the temporary files of a write that was killed. A write
+that fails for lack of space (ENOSPC, EFBIG, EDQUOT) raises :class:`WriteFailed`, whose one-line
+message names the file and the last complete save, which is intact.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import pickle
 import re
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 from stable_baselines3.common.callbacks import CheckpointCallback
 
 MARKER_SUFFIX = ".complete"
+#: errno values of a write that failed for lack of room: disk full, file too large, quota exceeded.
+NO_ROOM = (errno.ENOSPC, errno.EFBIG, errno.EDQUOT)
 
 
 def atomic_write(path: str, write: Callable[[str], Any]) -> None:
     """Run ``write(tmp)`` to a temporary file beside ``path``, then rename it to ``path``.
 
-    The temporary name keeps ``path``'s extension (SB3 appends ``.zip`` / ``.pkl`` to names
-    without one). Nothing is left at ``path`` if ``write`` fails or the process dies.
+    The temporary name, ``<stem>.partial.<pid><ext>``, keeps ``path``'s extension (SB3 appends
+    ``.zip`` / ``.pkl`` to names without one) and names the writing process (see
+    :func:`remove_leftovers`). Nothing is left at ``path`` if ``write`` fails or the process dies.
     """
     stem, ext = os.path.splitext(path)
-    tmp = f"{stem}.partial{ext}"
+    tmp = f"{stem}.partial.{os.getpid()}{ext}"
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -46,6 +57,10 @@ def atomic_write(path: str, write: Callable[[str], Any]) -> None:
 
 def _marker(folder: str, prefix: str, steps: int) -> str:
     return os.path.join(folder, f"{prefix}_{steps}_steps{MARKER_SUFFIX}")
+
+
+# A checkpoint set's marker, whatever its prefix; any other ``*.complete`` is a final save's.
+_SET_MARKER = re.compile(rf".+_\d+_steps{re.escape(MARKER_SUFFIX)}")
 
 
 def complete_sets(folder: str, prefix: str = "rl_model") -> list[tuple[int, dict[str, str]]]:
@@ -60,72 +75,264 @@ def complete_sets(folder: str, prefix: str = "rl_model") -> list[tuple[int, dict
         try:
             with open(os.path.join(folder, name)) as f:
                 files = {k: os.path.join(folder, v) for k, v in json.load(f).items()}
-        except (OSError, ValueError, AttributeError):
+        except (OSError, ValueError, AttributeError, TypeError):
             continue
         if all(os.path.isfile(p) for p in files.values()) and "model" in files:
             found.append((int(match.group(1)), files))
     return sorted(found, key=lambda item: -item[0])
 
 
-def set_is_readable(files: dict[str, str]) -> str | None:
-    """None if every file of a set opens (zip archive, pickles); else what is wrong, in one line."""
+def final_save(folder: str) -> tuple[int, dict[str, str]] | None:
+    """``(steps, files)`` of the complete final save in a run folder (its ``<ENV>.complete`` marker,
+    whose files all exist), or None."""
+    for name in sorted(os.listdir(folder)) if os.path.isdir(folder) else []:
+        if not name.endswith(MARKER_SUFFIX) or _SET_MARKER.fullmatch(name):
+            continue
+        try:
+            with open(os.path.join(folder, name)) as f:
+                data = json.load(f)
+            steps = int(data["num_timesteps"])
+            files = {k: os.path.join(folder, v) for k, v in data["files"].items()}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            continue
+        if "model" in files and all(os.path.isfile(p) for p in files.values()):
+            return steps, files
+    return None
+
+
+def newest_complete(folder: str, prefix: str = "rl_model") -> tuple[int, str, str] | None:
+    """``(steps, model, description)`` of the newest complete save in ``folder`` (a checkpoint set
+    or the final save; a set on a tie), unread; None if there is none."""
+    found = [(steps, files["model"], f"the checkpoint set at {steps} steps") for steps, files in complete_sets(folder, prefix)]
+    final = final_save(folder)
+    if final is not None:
+        found.append((final[0], final[1]["model"], f"the final save at {final[0]} steps"))
+    return max(found, key=lambda item: (item[0], item[2].startswith("the checkpoint")), default=None)
+
+
+def intact_note(folder: str) -> str:
+    """Which complete save of ``folder`` a failed write left as it was, in words."""
+    newest = newest_complete(folder)
+    if newest is None:
+        return f"no save in {folder} was complete yet, and none was overwritten"
+    _, model, what = newest
+    return f"the last complete save, {what} ({model}), is intact"
+
+
+class WriteFailed(Exception):
+    """A file of a save could not be written for lack of room (:data:`NO_ROOM`); the message says
+    which file and which complete save is intact, in one line."""
+
+    def __init__(self, path: str, cause: OSError, folder: str):
+        self.path, self.cause, self.folder = path, cause, folder
+        reason = cause.strerror or errno.errorcode.get(cause.errno or 0, str(cause))
+        super().__init__(f"could not write {path} ({reason}); {intact_note(folder)}")
+
+
+def no_room_error(error: BaseException | None) -> OSError | None:
+    """The OSError for lack of room (:data:`NO_ROOM`) in ``error`` or the exceptions it was raised
+    from (torch reports a failed write as a RuntimeError raised while handling it), or None."""
+    seen: set[int] = set()
+    while error is not None and id(error) not in seen:
+        seen.add(id(error))
+        if isinstance(error, OSError) and error.errno in NO_ROOM:
+            return error
+        for code in NO_ROOM:  # a message that only names it (a C++ writer's)
+            if not isinstance(error, OSError) and os.strerror(code) in str(error):
+                return OSError(code, os.strerror(code))
+        error = error.__cause__ or error.__context__
+    return None
+
+
+def write_set(
+    folder: str,
+    writes: Iterable[tuple[str, str, Callable[[str], Any]]],
+    marker: str,
+    marker_content: Callable[[dict[str, str]], dict[str, Any]],
+    writes_itself: tuple[str, ...] = ("vae",),
+) -> dict[str, str]:
+    """Write the files of one save, then its marker; return ``{key: path}`` of the files.
+
+    :param writes: ``(key, path, write)``, written in order: ``write(tmp)`` through
+        :func:`atomic_write`, or ``write(path)`` for the keys in ``writes_itself`` (their writer
+        is atomic on its own, as :func:`~sb3_skewfit.vae.save_vae` is)
+    :param marker: the marker file, written last
+    :param marker_content: the marker's JSON from ``{key: path relative to folder}``
+    :raises WriteFailed: a write failed for lack of room (the file is left as it was)
+    """
+    files: dict[str, str] = {}
+    path = marker
     try:
-        with zipfile.ZipFile(files["model"]) as archive:
+        for key, path, write in writes:
+            if key in writes_itself:
+                write(path)
+            else:
+                atomic_write(path, write)
+            files[key] = path
+        path = marker
+        content = marker_content({k: os.path.relpath(v, folder) for k, v in files.items()})
+        atomic_write(marker, lambda tmp: _write_json(tmp, content))
+    except Exception as e:
+        cause = no_room_error(e)
+        if cause is None:
+            raise
+        raise WriteFailed(path, cause, folder) from e
+    return files
+
+
+def replay_buffer_for(model_path: str) -> str | None:
+    """The replay buffer a resume from ``model_path`` loads: a checkpoint's own
+    ``<prefix>_replay_buffer_<N>_steps.pkl``, any other model's ``replay_buffer.pkl`` beside it;
+    None where that file does not exist (a checkpoint never takes the run's final buffer)."""
+    folder, name = os.path.split(model_path)
+    match = re.fullmatch(r"(.+)_(\d+)_steps\.zip", name)
+    if match is None:
+        path = os.path.join(folder, "replay_buffer.pkl")
+    else:
+        path = os.path.join(folder, f"{match.group(1)}_replay_buffer_{match.group(2)}_steps.pkl")
+    return path if os.path.isfile(path) else None
+
+
+def set_is_readable(files: dict[str, str]) -> str | None:
+    """None if every file of a set opens (zip archive, pickles, VAE); else what is wrong, in one line."""
+    path = files["model"]
+    try:
+        with zipfile.ZipFile(path) as archive:
             if archive.testzip() is not None:
-                return f"{files['model']} has a corrupt member"
+                return f"{path} has a corrupt member"
         for key in ("replay_buffer", "vecnormalize"):
             if key in files:
-                with open(files[key], "rb") as f:
+                path = files[key]
+                with open(path, "rb") as f:
                     pickle.load(f)
         if "vae" in files:
             from sb3_skewfit.vae import load_vae
 
-            load_vae(files["vae"])  # a one-line ValueError for a corrupt or truncated file
+            path = files["vae"]
+            load_vae(path)  # a one-line ValueError (naming the file) for a corrupt or truncated file
     except (OSError, zipfile.BadZipFile, pickle.UnpicklingError, EOFError, ValueError, AttributeError) as e:
-        return f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}".rstrip(": ")
+        what = f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}".rstrip(": ")
+        return what if path in what else f"{os.path.basename(path)}: {what}"
     return None
 
 
-def resolve_resume(path: str, prefix: str = "rl_model") -> tuple[str, str]:
+def resolve_resume(path: str, prefix: str = "rl_model", final: bool = False) -> tuple[str, str]:
     """The model to resume from for ``-i PATH``, and a one-line account of the choice.
 
-    ``PATH`` may be a run folder (the newest complete, readable checkpoint set in it), a checkpoint
-    ``rl_model_N_steps.zip`` (that set if it is complete and readable, else the newest good set
-    before it; taken as it is in a folder without any set marker), or any other model zip (taken
-    as it is). Raises ``ValueError`` in one line if
-    there is nothing to resume from.
+    ``PATH`` may be a run folder (its newest complete, readable checkpoint set; with ``final``, the
+    final save too where it is newer), a checkpoint ``rl_model_N_steps.zip`` (that set if it is
+    complete and readable, else the newest good set before it; taken as it is in a folder without
+    any set marker), or any other model zip (taken as it is; with ``final``, checked with the
+    replay buffer and VAE beside it, and replaced by the newest good set if they do not open).
+    Raises ``ValueError`` in one line if there is nothing to resume from.
     """
     if os.path.isdir(path):
-        folder, newest = path, None
-    else:
-        folder, name = os.path.split(path)
-        match = re.fullmatch(rf"{re.escape(prefix)}_(\d+)_steps\.zip", name)
-        if match is None:
-            if not os.path.isfile(path):
-                raise ValueError(f"-i {path}: no such model file")
+        return _newest_good(path, prefix, final, None, path)
+    folder, name = os.path.split(path)
+    folder = folder or "."
+    if not os.path.isfile(path):
+        raise ValueError(f"-i {path}: no such model file or run folder")
+    if not name.endswith(".zip") or not zipfile.is_zipfile(path):
+        what = "not a zip archive (corrupt or truncated)" if name.endswith(".zip") else "not a model (.zip) or a run folder"
+        raise ValueError(f"-i {path}: {what}")
+    match = re.fullmatch(rf"{re.escape(prefix)}_(\d+)_steps\.zip", name)
+    if match is None:
+        if not final:
             return path, f"resuming from {path}"
-        newest = int(match.group(1))
-        if not any(n.endswith(MARKER_SUFFIX) for n in os.listdir(folder or ".")):
-            # Checkpoints written without sets (an older version, or copied by hand): as given.
-            if not os.path.isfile(path):
-                raise ValueError(f"-i {path}: no such model file")
-            return path, f"resuming from {path} (no checkpoint-set markers in its folder: taken as it is)"
+        return _resume_final(path, folder, prefix)
+    if not any(n.endswith(MARKER_SUFFIX) for n in os.listdir(folder)):
+        # Checkpoints written without sets (an older version, or copied by hand): as given.
+        return path, f"resuming from {path} (no checkpoint-set markers in its folder: taken as it is)"
+    return _newest_good(folder, prefix, False, int(match.group(1)), path)
+
+
+def _newest_good(folder: str, prefix: str, final: bool, newest: int | None, path: str) -> tuple[str, str]:
+    """The newest complete, readable save of ``folder`` (at or before ``newest`` steps)."""
+    candidates = [(steps, files, f"the checkpoint set at {steps} steps") for steps, files in complete_sets(folder, prefix)]
+    saved = final_save(folder) if final else None
+    if saved is not None:
+        candidates.append((saved[0], saved[1], f"the final save at {saved[0]} steps"))
+    candidates.sort(key=lambda item: (-item[0], not item[2].startswith("the checkpoint")))  # a set first on a tie
     skipped: list[str] = []
-    for steps, files in complete_sets(folder or ".", prefix):
+    for steps, files, what in candidates:
         if newest is not None and steps > newest:
             continue
         problem = set_is_readable(files)
         if problem is None:
-            note = f"resuming from the checkpoint set at {steps} steps ({files['model']})"
+            note = f"resuming from {what} ({files['model']})"
             if skipped:
                 note += "; skipped " + "; ".join(skipped)
             elif newest is not None and steps != newest:
                 note += f"; the set at {newest} steps is incomplete"
+            elif final and saved is None and _unmarked_final(folder, prefix):
+                note += f"; the final save ({_unmarked_final(folder, prefix)}) is incomplete"
             return files["model"], note
-        skipped.append(f"the set at {steps} steps ({problem})")
-    where = path if os.path.isdir(path) else f"{folder or '.'} at or before {newest} steps"
+        skipped.append(f"{what.replace('the checkpoint set', 'the set')} ({problem})")
+    where = folder if newest is None else f"{folder} at or before {newest} steps"
     detail = f": {'; '.join(skipped)}" if skipped else ""
     raise ValueError(f"-i {path}: no complete checkpoint set in {where}{detail}")
+
+
+def _unmarked_final(folder: str, prefix: str) -> str | None:
+    """A final model zip in ``folder`` (not a checkpoint, not ``best_model.zip``), by name, or None."""
+    for name in sorted(os.listdir(folder)):
+        if name.endswith(".zip") and name != "best_model.zip" and not re.fullmatch(r".+_\d+_steps\.zip", name):
+            return name
+    return None
+
+
+def _resume_final(path: str, folder: str, prefix: str) -> tuple[str, str]:
+    """``-i <run>/<ENV>.zip``: the final save if it is complete and readable, else the newest good set."""
+    saved = final_save(folder)
+    if saved is not None and os.path.abspath(saved[1]["model"]) == os.path.abspath(path):
+        files, what = saved[1], f"the final save at {saved[0]} steps"
+    else:
+        # No marker (an older version, or killed before it): the files beside it, if they open.
+        files, what = {"model": path}, path
+        for key, name in (("replay_buffer", "replay_buffer.pkl"), ("vae", "vae.pt")):
+            if os.path.isfile(os.path.join(folder, name)):
+                files[key] = os.path.join(folder, name)
+    problem = set_is_readable(files)
+    if problem is None:
+        return path, f"resuming from {what} ({path})" if what != path else f"resuming from {path}"
+    try:
+        model, note = _newest_good(folder, prefix, False, None, path)
+    except ValueError:
+        raise ValueError(f"-i {path}: {problem}, and no complete checkpoint set in {folder} to resume from instead") from None
+    return model, f"{note}; {path} is unusable ({problem})"
+
+
+def remove_leftovers(folder: str) -> list[tuple[str, int]]:
+    """Delete the temporary files of killed writes in ``folder`` and its subfolders one level down
+    (``*.partial.<pid>.*`` of :func:`atomic_write`, ``.*.tmp`` of :func:`~sb3_skewfit.vae.save_vae`),
+    except those of a process that is still running here; return ``(path, size)`` of each removed."""
+    removed = []
+    folders = [folder] + [e.path for e in os.scandir(folder) if e.is_dir()] if os.path.isdir(folder) else []
+    for where in folders:
+        for entry in os.scandir(where):
+            match = re.search(r"\.partial(?:\.(\d+))?(?:\.|$)", entry.name)
+            if not entry.is_file() or (match is None and not entry.name.endswith(".tmp")):
+                continue
+            pid = int(match.group(1)) if match and match.group(1) else None
+            if pid is not None and _running(pid):
+                continue
+            try:
+                size = entry.stat().st_size
+                os.remove(entry.path)
+            except OSError:
+                continue
+            removed.append((entry.path, size))
+    return removed
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class SetCheckpointCallback(CheckpointCallback):
@@ -150,23 +357,24 @@ class SetCheckpointCallback(CheckpointCallback):
         return True
 
     def save_set(self) -> dict[str, str]:
-        """Write the set of the current step, its marker last; prune old sets."""
-        files: dict[str, str] = {}
+        """Write the set of the current step, its marker last; prune old sets.
+
+        :raises WriteFailed: a file could not be written for lack of room (the older sets are intact)
+        """
+        writes: list[tuple[str, str, Callable[[str], Any]]] = []
         buffer = getattr(self.model, "replay_buffer", None)
         if self.save_replay_buffer and buffer is not None:
-            files["replay_buffer"] = self._checkpoint_path("replay_buffer_", extension="pkl")
-            atomic_write(files["replay_buffer"], self.model.save_replay_buffer)  # type: ignore[attr-defined]
+            path = self._checkpoint_path("replay_buffer_", extension="pkl")
+            writes.append(("replay_buffer", path, self.model.save_replay_buffer))  # type: ignore[attr-defined]
         if self.vae_callback is not None and getattr(self.vae_callback, "vae", None) is not None:
-            files["vae"] = os.path.join(self.save_path, f"{self.name_prefix}_{self.num_timesteps}_steps_vae.pt")
-            self.vae_callback.save(files["vae"])  # atomic (save_vae)
+            path = os.path.join(self.save_path, f"{self.name_prefix}_{self.num_timesteps}_steps_vae.pt")
+            writes.append(("vae", path, self.vae_callback.save))  # atomic (save_vae)
         vec_normalize = self.model.get_vec_normalize_env()
         if self.save_vecnormalize and vec_normalize is not None:
-            files["vecnormalize"] = self._checkpoint_path("vecnormalize_", extension="pkl")
-            atomic_write(files["vecnormalize"], vec_normalize.save)
-        files["model"] = self._checkpoint_path(extension="zip")
-        atomic_write(files["model"], self.model.save)
+            writes.append(("vecnormalize", self._checkpoint_path("vecnormalize_", extension="pkl"), vec_normalize.save))
+        writes.append(("model", self._checkpoint_path(extension="zip"), self.model.save))
         marker = _marker(self.save_path, self.name_prefix, self.num_timesteps)
-        atomic_write(marker, lambda tmp: _write_json(tmp, {k: os.path.basename(v) for k, v in files.items()}))
+        files = write_set(self.save_path, writes, marker, lambda relative: relative)
         if self.verbose >= 2:
             print(f"Saved checkpoint set at {self.num_timesteps} steps to {self.save_path}")
         self._prune()

@@ -26,17 +26,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
 from typing import Any
 
-from sb3_skewfit.exp_manager import make_experiment_manager
 from sb3_skewfit.zoo_config import (
     CLIError,
+    OneLineParser,
     check_algo,
     check_env_id,
+    check_hyperparams,
+    check_writable_folder,
     default_config,
+    int_flag,
     parse_store_dict,
+    plain_text,
     resolve_entry,
     split_dotted_params,
 )
@@ -64,13 +67,19 @@ sb3_skewfit flags:
   --save-freq N             a checkpoint set every N steps: model, VAE, VecNormalize and (with
                             --save-replay-buffer) the buffer, each file atomic, then a .complete marker
   --keep-checkpoints K      keep only the K newest complete sets (default: all)
-  -i PATH                   resume: a run folder (its newest complete set) or rl_model_<N>_steps.zip
-                            (that set, or the newest good one before it if it is incomplete or corrupt)
+  -i PATH                   resume: a run folder (its newest complete save: a checkpoint set, or the
+                            save at the end where it is newer), rl_model_<N>_steps.zip (that set, or
+                            the newest good one before it if it is incomplete or corrupt) or <ENV>.zip
+
+The save at the end (also after SIGTERM or Ctrl-C) is a set as the checkpoints are. Exit status: 0
+done, 2 a usage error (one line; SB3_SKEWFIT_DEBUG=1 shows the traceback), 1 a write that failed for
+lack of room (one line: the file and the last complete save, which is intact), 143 after SIGTERM and
+130 after Ctrl-C, once saved (one line says where).
 """
 
 
 def cmd_train(argv: list[str]) -> None:
-    pre = argparse.ArgumentParser(add_help=False)
+    pre = OneLineParser(add_help=False)
     pre.add_argument("--algo", default=DEFAULT_ALGO)
     pre.add_argument("--env", default=DEFAULT_ENV)
     pre.add_argument("--variant", default=None)
@@ -87,17 +96,22 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--gym-packages", nargs="+", action="extend", default=None)
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
+    from sb3_skewfit import _zoo_compat
+    from sb3_skewfit.exp_manager import (
+        RunRecord,
+        make_experiment_manager,
+        resume_from,
+        signals_stop_training,
+        stopped_line,
+    )
+
+    if args.help:  # rl_zoo3's help follows ours; nothing is resolved or written
+        print(TRAIN_HELP)
+        print("rl_zoo3 flags (all accepted):\n")
+        _zoo_compat.run_train(make_experiment_manager(), ["sb3_skewfit train", "--help"])
+        return
     if args.keep_checkpoints is not None and args.keep_checkpoints < 1:
         raise CLIError(f"--keep-checkpoints must be >= 1 (complete checkpoint sets kept), got {args.keep_checkpoints}")
-    if args.trained_agent:
-        from sb3_skewfit.checkpoints import resolve_resume
-
-        try:
-            model_path, note = resolve_resume(args.trained_agent)
-        except ValueError as e:
-            raise CLIError(str(e)) from None
-        print(note)
-        rest = [*rest, "-i", model_path]
     if args.n_timesteps == 0 or args.n_timesteps < -1:
         raise CLIError(
             f"-n must be a number of env steps >= 1 (or left out for the config's n_timesteps), got {args.n_timesteps}"
@@ -108,26 +122,31 @@ def cmd_train(argv: list[str]) -> None:
         raise CLIError(f"--final-eval-episodes must be >= 0 (0 skips the final evaluation), got {args.final_eval_episodes}")
     if not args.no_progress and not any(a in ("-P", "--progress") for a in rest):
         rest = [*rest, "--progress"]
-    if not any(a == "--num-threads" or a.startswith("--num-threads=") for a in rest):
+    if int_flag(rest, "--num-threads", 1, "torch threads") is None:
         # One torch thread: these small-batch networks ran 5x slower with torch's default of one
         # thread per core on a 2-core machine (threads fight over the cores with the env and VAE).
         rest = [*rest, "--num-threads", "1"]
-    _check_optimize_dependencies(rest)
-    if args.help:
-        print(TRAIN_HELP)
-        print("rl_zoo3 flags (all accepted):\n")
     check_algo(args.algo)
     check_env_id(args.env)
-    from sb3_skewfit import _zoo_compat
-
+    check_writable_folder(args.log_folder, "-f")
+    _check_optimize_dependencies(rest)
+    if args.trained_agent:
+        rest = [*rest, "-i", resume_from(args.trained_agent)]
     _zoo_compat.name_package_in_params()
     zoo_argv = ["--algo", args.algo, "--env", args.env, "-f", args.log_folder, *rest]
     zoo_argv += ["--gym-packages", *(args.gym_packages or [ENV_PACKAGE]), *_config_argv(args)]
-    if args.help:
-        zoo_argv.append("--help")
-    _save_on_sigterm()
-    manager = make_experiment_manager(args.final_eval_episodes, args.keep_checkpoints)
-    _zoo_compat.run_train(manager, ["sb3_skewfit train", *zoo_argv])
+    global _run
+    _run = RunRecord()
+    manager = make_experiment_manager(args.final_eval_episodes, args.keep_checkpoints, _run)
+    with signals_stop_training(_run):
+        _zoo_compat.run_train(manager, ["sb3_skewfit train", *zoo_argv])
+    if _run.signal is not None:  # stopped by a signal, then saved: say where, exit as a signalled process
+        print(f"sb3_skewfit train: {stopped_line(_run, _run.signal)}", file=sys.stderr)
+        sys.exit(128 + _run.signal)
+
+
+# The training run of this process (its folder, a signal that stopped it, its final save).
+_run: Any = None
 
 
 def _config_argv(args: argparse.Namespace) -> list[str]:
@@ -140,6 +159,8 @@ def _config_argv(args: argparse.Namespace) -> list[str]:
     conf = args.conf_file or default_config(args.algo)
     if conf.endswith((".yml", ".yaml")):
         resolved = resolve_entry(conf, args.env, args.variant, dotted, args.algo)
+        # Checked before anything is written (the experiment manager checks again, after rl_zoo3 merges).
+        check_hyperparams({**resolved.hyperparams, **(parse_store_dict(plain_params) or {})}, f"the {resolved.key} entry")
         conf = resolved.write(os.path.join(args.log_folder, args.algo, "resolved_configs"))
         eval_kwargs = args.eval_env_kwargs or resolved.eval_env_kwargs_args(parse_store_dict(args.env_kwargs))
         print(f"Resolved config: {conf} ({resolved.key} of {resolved.source}); plain rl_zoo3 trains it with")
@@ -169,24 +190,23 @@ def _check_optimize_dependencies(rest: list[str]) -> None:
         )
 
 
-def _save_on_sigterm() -> None:
-    """SIGTERM (``timeout``, a cluster scheduler) ends training as Ctrl-C does: rl_zoo3 then saves
-    the model (and the replay buffer with ``--save-replay-buffer``) and the VAE is saved with it."""
-    import signal
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt(f"signal {signum}")
-
-    signal.signal(signal.SIGTERM, handler)
-
-
 def cmd_enjoy(argv: list[str]) -> None:
-    pre = argparse.ArgumentParser(add_help=False)
+    pre = OneLineParser(add_help=False)
     pre.add_argument("--algo", default=DEFAULT_ALGO)
     pre.add_argument("--env", default=DEFAULT_ENV)
+    pre.add_argument("-f", "--folder", default="logs")
     args, rest = pre.parse_known_args(argv)
     check_algo(args.algo)
     check_env_id(args.env)
+    int_flag(rest, "--num-threads", 1, "torch threads")
+    exp_id = int_flag(rest, "--exp-id", -1, "the run number; 0: the latest, -1: no run folder")
+    _check_enjoy_folder(args.folder, args.algo, args.env, 0 if exp_id is None else exp_id)
+    if "--no-render" not in rest:
+        os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+        try:
+            import pygame  # noqa: F401  (gymnasium's human rendering draws with it)
+        except ImportError:
+            raise CLIError("enjoy renders into a pygame window: pip install pygame, or pass --no-render") from None
     from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
     from sb3_skewfit import _zoo_compat
@@ -212,14 +232,39 @@ def cmd_enjoy(argv: list[str]) -> None:
             latent.load_vae_weights(checkpoint)
         return env
 
-    zoo_argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, *rest]
+    zoo_argv = ["sb3_skewfit enjoy", "--algo", args.algo, "--env", args.env, "-f", args.folder, *rest]
     if "--gym-packages" not in rest:
         zoo_argv += ["--gym-packages", ENV_PACKAGE]
     _zoo_compat.run_enjoy(zoo_argv, fix_hyperparams, model_paths.append, on_test_env)
 
 
+def _check_enjoy_folder(folder: str, algo: str, env_id: str, exp_id: int) -> None:
+    """A one-line CLIError unless ``folder`` is a log folder holding the ``<algo>/<ENV>_<n>/`` run
+    that ``enjoy --exp-id`` names (and a hint where it is a run folder itself)."""
+    from rl_zoo3.utils import EnvironmentName, get_latest_run_id
+
+    if not os.path.isdir(folder):
+        raise CLIError(f"-f {folder}: {'not a folder' if os.path.exists(folder) else 'no such log folder'}")
+    env_name = str(EnvironmentName(env_id))
+    algo_dir = os.path.join(folder, algo)
+    latest = get_latest_run_id(algo_dir, EnvironmentName(env_id)) if os.path.isdir(algo_dir) else 0
+    if exp_id >= 0 and latest == 0:
+        names = os.listdir(folder)
+        if f"{env_name}.zip" in names or any(n.endswith((".monitor.csv", ".complete")) for n in names):
+            run_name = os.path.basename(os.path.normpath(os.path.abspath(folder)))
+            number = run_name.rsplit("_", 1)[-1] if run_name.rsplit("_", 1)[-1].isdigit() else "N"
+            log_folder = os.path.dirname(os.path.dirname(os.path.normpath(folder))) or "."
+            raise CLIError(
+                f"-f {folder} is a run folder; -f takes the log folder that holds <algo>/<env>_<n>/: "
+                f"-f {log_folder} --exp-id {number}"
+            )
+        raise CLIError(f"-f {folder}: no {algo} run of {env_id} in it (train writes them to {algo_dir}/{env_name}_<n>/)")
+    if exp_id > 0 and not os.path.isdir(os.path.join(algo_dir, f"{env_name}_{exp_id}")):
+        raise CLIError(f"--exp-id {exp_id}: no run folder {os.path.join(algo_dir, f'{env_name}_{exp_id}')}")
+
+
 def cmd_record_video(argv: list[str]) -> None:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="sb3_skewfit record-video",
         description="Write an MP4 of a trained agent (from pixels, or on the state of a MuJoCo scene): each frame is the "
         "observation beside its goal image.",
@@ -277,7 +322,7 @@ def cmd_record_video(argv: list[str]) -> None:
         env_kwargs=env_kwargs,
         scale=args.scale,
         fps=args.fps,
-        seed=evaluation_seed(args.seed),  # goals the agent never trained on, whatever --seed
+        seed=int(evaluation_seed(args.seed) or 0),  # goals the agent never trained on, whatever --seed
     )
     metrics = ", ".join(
         f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"
@@ -322,16 +367,14 @@ COMMANDS = {
 }
 
 
-def _plain(text: str | None) -> str:
-    """A docstring without its reStructuredText markup, for --help."""
-    text = re.sub(r":\w+:`~?(?:[\w.]+\.)?(\w+)`", r"\1", text or "")
-    return text.replace("``", "")
-
-
 def main(argv: list[str] | None = None) -> None:
+    """Run one command. Exit status: 0 done; 2 a usage error (one line on stderr, the traceback with
+    ``SB3_SKEWFIT_DEBUG=1``); 1 a write that failed for lack of room (one line: the file, and the
+    last complete save, which is intact); 128 + the signal after SIGTERM (143) or Ctrl-C (130),
+    once the run has saved."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
-        print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ... | --version\n\n{_plain(__doc__)}")
+        print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ... | --version\n\n{plain_text(__doc__)}")
         sys.exit(0 if argv else 2)
     if argv[0] == "--version":
         from sb3_skewfit.version import __version__
@@ -345,26 +388,49 @@ def main(argv: list[str] | None = None) -> None:
     try:
         COMMANDS[command](rest)
     except KeyboardInterrupt:
-        print(f"sb3_skewfit {command}: interrupted", file=sys.stderr)
-        sys.exit(130)
-    except CLIError as e:
-        print(f"sb3_skewfit {command}: error: {e}", file=sys.stderr)
-        sys.exit(2)
-    except (ValueError, FileNotFoundError, TypeError, KeyError, NameError, SyntaxError, AttributeError, ImportError) as e:
-        # NameError / SyntaxError: a -params or config value that is not Python (learning_starts:abc);
-        # AttributeError / ImportError: a config naming a class that does not exist.
+        import signal
+
+        from sb3_skewfit.exp_manager import stopped_line
+
+        run = _run if command == "train" else None
+        signum = run.signal if run is not None and run.signal is not None else signal.SIGINT
+        print(f"sb3_skewfit {command}: {stopped_line(run, signum)}", file=sys.stderr)
+        sys.exit(128 + signum)
+    except Exception as e:
         if os.environ.get("SB3_SKEWFIT_DEBUG"):
             raise
-        message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        if isinstance(e, (NameError, SyntaxError)):
-            message += (
-                " (in a -params or config value: a misspelt class name, or a string without quotes;"
-                " values are Python expressions: numbers, 'quoted strings', dict(...))"
-            )
-        elif isinstance(e, (AttributeError, ImportError)):
-            message += " (check the class and module names in the config and -params)"
-        print(f"sb3_skewfit {command}: error: {message} (set SB3_SKEWFIT_DEBUG=1 for the traceback)", file=sys.stderr)
-        sys.exit(2)
+        line, status = _error_line(e, _run if command == "train" else None)
+        if line is None:
+            raise
+        print(f"sb3_skewfit {command}: error: {line}", file=sys.stderr)
+        sys.exit(status)
+
+
+def _error_line(e: Exception, run: Any) -> tuple[str | None, int]:
+    """The one line and exit status of an error a user can act on; None for a bug (a traceback)."""
+    from sb3_skewfit.checkpoints import WriteFailed, intact_note, no_room_error
+
+    if isinstance(e, CLIError):
+        return str(e), 2
+    if isinstance(e, WriteFailed):
+        return str(e), 1
+    no_room = no_room_error(e)
+    if no_room is not None:
+        where = f"; {intact_note(run.save_path)}" if run is not None and run.save_path else ""
+        return f"could not write {no_room.filename or 'a file'} ({no_room.strerror or no_room}){where}", 1
+    if not isinstance(e, (ValueError, OSError, TypeError, KeyError, NameError, SyntaxError, AttributeError, ImportError)):
+        return None, 1
+    # NameError / SyntaxError: a -params or config value that is not Python (learning_starts:abc);
+    # AttributeError / ImportError: a config naming a class that does not exist.
+    message = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    if isinstance(e, (NameError, SyntaxError)):
+        message += (
+            " (in a -params or config value: a misspelt class name, or a string without quotes;"
+            " values are Python expressions: numbers, 'quoted strings', dict(...))"
+        )
+    elif isinstance(e, (AttributeError, ImportError)):
+        message += " (check the class and module names in the config and -params)"
+    return f"{message} (set SB3_SKEWFIT_DEBUG=1 for the traceback)", 2
 
 
 if __name__ == "__main__":

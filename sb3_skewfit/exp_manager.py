@@ -1,21 +1,41 @@
 """rl_zoo3's ExperimentManager for the Skew-Fit runs: the goal evaluation callback, VAE saving,
-checkpoint sets, resumption and a final evaluation on the env's own goals.
+checkpoint sets, an atomic final save, resumption and a final evaluation on the env's own goals.
 
 Every evaluation env (the periodic evaluation and the final one) is seeded with
 :func:`sb3_skewfit.seeding.evaluation_seed` of the run's seed, not with the seed itself, so its
-goals come from a stream independent of the training episodes' goals."""
+goals come from a stream independent of the training episodes' goals.
+
+The run folder is created exclusively (two runs started together never share one), and the save
+at the end (also after SIGTERM / Ctrl-C) is a set as the checkpoints are: ``replay_buffer.pkl``,
+``vae.pt``, ``<ENV>/vecnormalize.pkl`` and ``<ENV>.zip``, each written atomically, then the marker
+``<ENV>.complete`` (see :mod:`sb3_skewfit.checkpoints`)."""
 
 from __future__ import annotations
 
 import os
-import re
 import shutil
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any
 
 
-def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int | None = None):  # noqa: C901
-    """rl_zoo3's ExperimentManager, taught VAE saving, checkpoint sets, resumption and a final
-    evaluation on the env's own goals (``final_eval_episodes`` > 0).
+@dataclass
+class RunRecord:
+    """What a training run reports to the CLI: its folder, the signal that stopped it, the save."""
+
+    save_path: str | None = None
+    signal: int | None = None  # SIGTERM / SIGINT, once received
+    saving: bool = False  # the final save is being written (a signal then waits for it)
+    saved_steps: int | None = None  # the step count of the complete final save
+
+
+def make_experiment_manager(  # noqa: C901
+    final_eval_episodes: int = 0, keep_checkpoints: int | None = None, record: RunRecord | None = None
+):
+    """rl_zoo3's ExperimentManager, taught VAE saving, checkpoint sets, an atomic final save,
+    resumption and a final evaluation on the env's own goals (``final_eval_episodes`` > 0; skipped
+    after a signal, ``record.signal``).
 
     It reads ordinary zoo configs: the CLI hands it an entry resolved by
     :func:`sb3_skewfit.zoo_config.resolve_entry` (``C901``: one class of small overrides).
@@ -24,13 +44,28 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
     from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
 
     import sb3_skewfit.policies  # noqa: F401  (the configs' policy_kwargs name its extractor)
-    from sb3_skewfit._zoo_compat import continued_num_timesteps
+    from sb3_skewfit._zoo_compat import claim_run_folder, continued_num_timesteps, final_save_writes
     from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
-    from sb3_skewfit.checkpoints import SetCheckpointCallback
+    from sb3_skewfit.checkpoints import MARKER_SUFFIX, SetCheckpointCallback, replay_buffer_for, write_set
     from sb3_skewfit.seeding import evaluation_seed
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
+    from sb3_skewfit.zoo_config import CLIError, check_hyperparams
+
+    run = record if record is not None else RunRecord()
 
     class SkewFitExperimentManager(ExperimentManager):
+        def read_hyperparameters(self):
+            hyperparams, saved = super().read_hyperparameters()
+            check_hyperparams(hyperparams, f"the {self.env_name.gym_id} entry with -params")
+            return hyperparams, saved
+
+        def create_log_folder(self) -> None:
+            try:
+                claim_run_folder(self)
+            except OSError as e:
+                raise CLIError(f"cannot create the run folder {self.save_path}: {e.strerror or e}") from e
+            run.save_path = self.save_path
+
         def _save_config(self, saved_hyperparams) -> None:
             super()._save_config(saved_hyperparams)
             if self.config and self.config.endswith(".py") and os.path.isfile(self.config):
@@ -42,7 +77,7 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
                 return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
             # Evaluation goals from a stream independent of training (rl_zoo3 seeds both alike).
             train_seed = self.seed
-            self.seed = evaluation_seed(train_seed)
+            self.seed = evaluation_seed(train_seed)  # type: ignore[assignment]  # None: unseeded
             try:
                 return super().create_envs(n_envs, eval_env=eval_env, no_log=no_log)
             finally:
@@ -66,6 +101,7 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
                         warn=cb.warn,
                     )
             vae_callbacks = [cb for cb in self.callbacks if isinstance(cb, VAETrainingCallback)]
+            self._vae_callbacks = vae_callbacks
             for i, cb in enumerate(self.callbacks):
                 if type(cb) is CheckpointCallback:
                     # Complete sets (model, buffer, VAE, VecNormalize, then a marker), each file atomic;
@@ -85,12 +121,29 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
                     cb.save_path = self.save_path
                 if self.save_freq > 0:
                     cb.save_freq = -1  # its VAE is saved with each checkpoint set instead
+                cb.save_at_training_end = False  # vae.pt is a file of the final save (save_trained_model)
                 if self.continue_training and cb.load_path is None:
                     cb.load_path = find_vae_checkpoint(self.trained_agent, required=False)
 
         def save_trained_model(self, model) -> None:
-            super().save_trained_model(model)
-            if final_eval_episodes > 0:
+            """rl_zoo3's files and ``vae.pt``, each atomic, then ``<ENV>.complete``; a signal
+            received meanwhile waits for the save (``run.saving``)."""
+            run.saving = True
+            try:
+                print(f"Saving to {self.save_path}")
+                writes = final_save_writes(self, model)
+                vae_cb = next((cb for cb in getattr(self, "_vae_callbacks", []) if cb.vae is not None), None)
+                if vae_cb is not None and getattr(vae_cb, "_initialised", False):
+                    writes.insert(-1, ("vae", os.path.join(self.save_path, "vae.pt"), vae_cb.save))
+                marker = os.path.join(self.save_path, f"{self.env_name}{MARKER_SUFFIX}")
+                if os.path.exists(marker):
+                    os.remove(marker)  # first: files being replaced are never listed as complete
+                steps = int(model.num_timesteps)
+                write_set(self.save_path, writes, marker, lambda files: {"num_timesteps": steps, "files": files})
+                run.saved_steps = steps
+            finally:
+                run.saving = False
+            if final_eval_episodes > 0 and run.signal is None:
                 self.final_evaluation(model, final_eval_episodes)
 
         def final_evaluation(self, model, n_episodes: int) -> dict[str, Any]:
@@ -114,10 +167,7 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
             return result
 
         def _load_pretrained_agent(self, hyperparams, env):
-            path = replay_buffer_checkpoint_for(self.trained_agent)
-            if path is None:
-                return super()._load_pretrained_agent(hyperparams, env)  # the run's replay_buffer.pkl, if any
-            # A checkpoint has its own buffer: never read the run's final one (it may be corrupt or newer).
+            # rl_zoo3's, but a checkpoint loads its own buffer, never the run's final one (newer).
             from rl_zoo3 import ALGOS
 
             print("Loading pretrained agent")
@@ -131,8 +181,10 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
                 device=self.device,
                 **kwargs,
             )
-            print(f"Loading replay buffer {path}")
-            model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
+            path = replay_buffer_for(self.trained_agent)
+            if path is not None:
+                print(f"Loading replay buffer {path}")
+                model.load_replay_buffer(path, truncate_last_traj=self.truncate_last_trajectory)
             return model
 
         def learn(self, model):
@@ -146,11 +198,69 @@ def make_experiment_manager(final_eval_episodes: int = 0, keep_checkpoints: int 
     return SkewFitExperimentManager
 
 
-def replay_buffer_checkpoint_for(agent_path: str) -> str | None:
-    """``rl_model_replay_buffer_<steps>_steps.pkl`` beside an ``rl_model_<steps>_steps.zip``, or None."""
-    name = os.path.basename(agent_path)
-    match = re.fullmatch(r"(.+)_(\d+)_steps\.zip", name)
-    if match is None:
-        return None
-    path = os.path.join(os.path.dirname(agent_path), f"{match.group(1)}_replay_buffer_{match.group(2)}_steps.pkl")
-    return path if os.path.isfile(path) else None
+def resume_from(path: str) -> str:
+    """``-i PATH``: the model to resume from (the newest complete save of a run folder, final or
+    checkpoint set), after removing the leftovers of killed writes in its folder; one line says
+    which it took, one more if no replay buffer comes with it."""
+    from sb3_skewfit.checkpoints import remove_leftovers, replay_buffer_for, resolve_resume
+
+    folder = path if os.path.isdir(path) else os.path.dirname(path) or "."
+    removed = remove_leftovers(folder)
+    if removed:
+        size = sum(n for _, n in removed) / 1e6
+        files = f"{len(removed)} temporary file{'s' if len(removed) > 1 else ''}"
+        print(f"removed {files} of an interrupted write ({size:.1f} MB) in {folder}")
+    try:
+        model_path, note = resolve_resume(path, final=True)
+    except ValueError as e:
+        from sb3_skewfit.zoo_config import CLIError
+
+        raise CLIError(str(e)) from None
+    print(note)
+    if replay_buffer_for(model_path) is None:
+        print(
+            f"no replay buffer saved with {model_path} (--save-replay-buffer keeps one): "
+            "the step count restarts at 0, with learning_starts random steps first"
+        )
+    return model_path
+
+
+def stopped_line(run: RunRecord | None, signum: int) -> str:
+    """One line on a command (a training ``run``) stopped by ``signum``: where the run saved, or
+    what is left to resume from."""
+    import signal
+
+    from sb3_skewfit.checkpoints import newest_complete
+
+    name = signal.Signals(signum).name
+    if run is None:
+        return f"interrupted by {name}"
+    if run.save_path is None:
+        return f"interrupted by {name} before training started; nothing was saved"
+    if run.saved_steps is not None:
+        return f"stopped by {name}; saved {run.saved_steps} steps to {run.save_path} (resume with -i {run.save_path})"
+    newest = newest_complete(run.save_path)
+    left = f"{newest[2]} in {run.save_path} is complete" if newest else f"no save in {run.save_path} is complete"
+    return f"stopped by {name} before the final save; {left}"
+
+
+@contextmanager
+def signals_stop_training(run: RunRecord) -> Iterator[None]:
+    """Within the block SIGTERM (``timeout``, a cluster scheduler) and Ctrl-C end training as a
+    KeyboardInterrupt: rl_zoo3 then saves (the final save, above) and the CLI exits 128 + the
+    signal. A signal during the final save waits for it to finish; later signals are ignored."""
+    import signal
+
+    def handler(signum, frame):
+        if run.signal is not None:
+            return
+        run.signal = signum
+        if not run.saving:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

@@ -4,6 +4,7 @@ and ``-params NAME.KEYWORD:VALUE``, and the resolution of one entry into an ordi
 
 from __future__ import annotations
 
+import argparse
 import ast
 import difflib
 import os
@@ -16,6 +17,13 @@ from typing import Any
 
 class CLIError(Exception):
     """A user error: printed as one line, exit status 2."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """argparse's parser, whose usage errors (``-n abc``) are CLIErrors: one line, not usage + error."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise CLIError(message)
 
 
 def config_dir() -> str:
@@ -35,11 +43,94 @@ def default_config(algo: str) -> str:
     return path
 
 
+#: The algorithms the package trains: off-policy ones, whose replay buffer Skew-Fit weights.
+SUPPORTED_ALGOS = ("sac", "td3", "tqc")
+
+
 def check_algo(algo: str) -> None:
     from rl_zoo3 import ALGOS
 
     if algo not in ALGOS:
-        raise CLIError(f"unknown --algo {algo!r}: use one of {sorted(ALGOS)}")
+        raise CLIError(f"unknown --algo {algo!r}: use one of {list(SUPPORTED_ALGOS)}")
+    if algo not in SUPPORTED_ALGOS:
+        raise CLIError(
+            f"--algo {algo}: this package trains SAC / TD3 / TQC (off-policy, with a Skew-Fit replay buffer): "
+            f"use --algo {' / '.join(SUPPORTED_ALGOS)}"
+        )
+
+
+def plain_text(text: str | None) -> str:
+    """A docstring without its reStructuredText markup (roles, double backticks, ``::``), for --help."""
+    text = re.sub(r":\w+:`~?(?:[\w.]+\.)?(\w+)`", r"\1", text or "")
+    return text.replace("``", "").replace("::\n", ":\n")
+
+
+def int_flag(argv: list[str], name: str, minimum: int, meaning: str) -> int | None:
+    """The value of ``name N`` / ``name=N`` in ``argv`` (the last one given), None if absent;
+    a CLIError unless it is an integer >= ``minimum``."""
+    values = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == name]
+    values += [a.split("=", 1)[1] for a in argv if a.startswith(name + "=")]
+    if not values and name in argv:
+        raise CLIError(f"{name} needs a value ({meaning})")
+    if not values:
+        return None
+    try:
+        value = int(values[-1])
+    except ValueError:
+        value = None
+    if value is None or value < minimum:
+        raise CLIError(f"{name} must be an integer >= {minimum} ({meaning}), got {values[-1]!r}")
+    return value
+
+
+def check_writable_folder(path: str, flag: str) -> None:
+    """A CLIError unless ``path`` is a folder, or can be made one, that this process may write in."""
+    probe = os.path.abspath(path)
+    while not os.path.exists(probe):
+        probe = os.path.dirname(probe)
+    if not os.path.isdir(probe):
+        where = "is a file" if probe == os.path.abspath(path) else f"is inside a file ({probe})"
+        raise CLIError(f"{flag} {path} {where}, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise CLIError(f"{flag} {path}: {probe} is read-only for this user (permission denied)")
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+# name -> (check, what it must be), for the hyperparameters whose bad values fail late or silently.
+_HYPERPARAM_CHECKS: dict[str, tuple[Any, str]] = {
+    "buffer_size": (lambda v: _is_int(v) and v >= 1, "an integer >= 1 (transitions kept)"),
+    "batch_size": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+    "learning_starts": (lambda v: _is_int(v) and v >= 0, "an integer >= 0 (random steps first)"),
+    "gradient_steps": (lambda v: _is_int(v) and (v >= 1 or v == -1), "an integer >= 1, or -1 (as many as env steps)"),
+    "train_freq": (
+        lambda v: (_is_int(v) and v >= 1)
+        or (isinstance(v, (list, tuple)) and len(v) == 2 and _is_int(v[0]) and v[0] >= 1 and v[1] in ("step", "episode")),
+        "an integer >= 1 or (N, 'step' / 'episode')",
+    ),
+    "gamma": (lambda v: _number(v) and 0 <= v <= 1, "a number in [0, 1]"),
+    "tau": (lambda v: _number(v) and 0 < v <= 1, "a number in (0, 1]"),
+    "learning_rate": (lambda v: not _number(v) or v > 0, "> 0"),
+    "n_envs": (lambda v: _is_int(v) and v >= 1, "an integer >= 1"),
+}
+
+
+def check_hyperparams(hyperparams: dict[str, Any], where: str) -> None:
+    """A one-line CLIError for a hyperparameter value that would fail only once training runs
+    (``buffer_size:-1``) or be ignored; values given as strings (schedules, expressions) are left
+    to rl_zoo3."""
+    for name, (ok, what) in _HYPERPARAM_CHECKS.items():
+        value = hyperparams.get(name)
+        if value is None or isinstance(value, str) or callable(value):
+            continue
+        if not ok(value):
+            raise CLIError(f"{name} must be {what}, got {value!r} ({where})")
 
 
 def check_env_id(env_id: str) -> None:
@@ -196,13 +287,16 @@ class ResolvedEntry:
         text = self.python_source()
         digest = hashlib.sha256(text.encode()).hexdigest()[:10]
         name = re.sub(r"[^A-Za-z0-9_.-]+", "-", self.key).strip("-")
-        os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, f"{name}-{digest}.py")
-        if not os.path.isfile(path):
-            tmp = f"{path}.{os.getpid()}.tmp"
-            with open(tmp, "w") as f:
-                f.write(text)
-            os.replace(tmp, path)
+        try:
+            os.makedirs(folder, exist_ok=True)
+            if not os.path.isfile(path):
+                tmp = f"{path}.{os.getpid()}.tmp"
+                with open(tmp, "w") as f:
+                    f.write(text)
+                os.replace(tmp, path)
+        except OSError as e:
+            raise CLIError(f"cannot write the resolved config {path}: {e.strerror or e}") from e
         return path
 
 
@@ -259,8 +353,6 @@ def parse_store_dict(tokens: list[str] | None) -> dict[str, Any] | None:
     (values are Python expressions, evaluated by rl_zoo3); None for None."""
     if tokens is None:
         return None
-    import argparse
-
     from rl_zoo3.utils import StoreDict
 
     holder = argparse.Namespace()

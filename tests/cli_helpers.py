@@ -7,13 +7,23 @@ import sys
 CLI = [sys.executable, "-m", "sb3_skewfit.cli"]
 
 
-def run_cli(args, cwd, timeout=300, isolated_cache=False):
-    """Run ``sb3_skewfit ARGS`` in ``cwd``; ``isolated_cache`` keeps goal sets under ``cwd/cache``."""
-    env = dict(os.environ, PYTHONWARNINGS="ignore")
-    env.pop("SB3_SKEWFIT_DEBUG", None)  # errors must be the one-line user form
+def run_cli(args, cwd, timeout=300, isolated_cache=False, env=None, preexec_fn=None, command=None):
+    """Run ``sb3_skewfit ARGS`` in ``cwd``; ``isolated_cache`` keeps goal sets under ``cwd/cache``;
+    ``env``: variables set on top of this process's; ``command``: instead of ``python -m sb3_skewfit.cli``."""
+    full_env = dict(os.environ, PYTHONWARNINGS="ignore")
+    full_env.pop("SB3_SKEWFIT_DEBUG", None)  # errors must be the one-line user form
     if isolated_cache:
-        env["SB3_SKEWFIT_CACHE"] = str(cwd / "cache")
-    return subprocess.run(CLI + list(args), cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+        full_env["SB3_SKEWFIT_CACHE"] = str(cwd / "cache")
+    full_env.update(env or {})
+    return subprocess.run(
+        (command or CLI) + list(args),
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=full_env,
+        preexec_fn=preexec_fn,
+    )
 
 
 def tiny_pixel_args(vae_schedule="[dict(until=None, every=100, batches=3)]"):

@@ -1,11 +1,15 @@
 """Test helper: run ``sb3_skewfit ARGS`` and SIGKILL the process half-way through one kind of
-checkpoint write, as a machine that stops mid-save would.
+write, as a machine that stops mid-save would; or (``--full``) make that write fail for lack of
+room, as a full disk would.
 
-Usage: python kill_during_write.py KIND CALL ARGS...  (KIND: replay_buffer, vae, model or marker;
-the process dies during the CALL-th write of that kind, leaving half of the bytes written)
+Usage: python kill_during_write.py [--full] KIND CALL ARGS...  (KIND: replay_buffer, vae, model or
+marker; the process dies during the CALL-th write of that kind, leaving half of the bytes written;
+with ``--full`` the file-size limit drops to 0 just before that write, which then fails with
+EFBIG, "File too large", from the kernel)
 """
 
 import os
+import resource
 import signal
 import sys
 
@@ -42,17 +46,34 @@ def dying(kind, call, write, is_target=lambda *a: True):
     return wrapped
 
 
+def out_of_room(kind, call, write, is_target=lambda *a: True):
+    calls = 0
+
+    def wrapped(*args, **kwargs):
+        nonlocal calls
+        if is_target(*args):
+            calls += 1
+            if calls == call:
+                resource.setrlimit(resource.RLIMIT_FSIZE, (0, resource.RLIM_INFINITY))
+        return write(*args, **kwargs)
+
+    return wrapped
+
+
 if __name__ == "__main__":
-    kind, call, args = sys.argv[1], int(sys.argv[2]), sys.argv[3:]
+    full = sys.argv[1] == "--full"
+    rest = sys.argv[2:] if full else sys.argv[1:]
+    kind, call, args = rest[0], int(rest[1]), rest[2:]
+    wrap = out_of_room if full else dying
     if kind == "replay_buffer":
-        off_policy_algorithm.save_to_pkl = dying(kind, call, off_policy_algorithm.save_to_pkl)
+        off_policy_algorithm.save_to_pkl = wrap(kind, call, off_policy_algorithm.save_to_pkl)
     elif kind == "model":
-        base_class.save_to_zip_file = dying(kind, call, base_class.save_to_zip_file)
+        base_class.save_to_zip_file = wrap(kind, call, base_class.save_to_zip_file)
     elif kind == "marker":
-        checkpoints._write_json = dying(kind, call, checkpoints._write_json)
+        checkpoints._write_json = wrap(kind, call, checkpoints._write_json)
     elif kind == "vae":
         is_vae = lambda obj, *rest: isinstance(obj, dict) and "state_dict" in obj and "config" in obj  # noqa: E731
-        torch.save = dying(kind, call, torch.save, is_vae)
+        torch.save = wrap(kind, call, torch.save, is_vae)
     else:
         raise SystemExit(f"unknown kind {kind!r}")
     sys.exit(main(args))

@@ -11,7 +11,14 @@ import time
 import pytest
 from cli_helpers import run_cli
 
-from sb3_skewfit.checkpoints import atomic_write, complete_sets, resolve_resume, set_is_readable
+from sb3_skewfit.checkpoints import (
+    atomic_write,
+    complete_sets,
+    final_save,
+    remove_leftovers,
+    resolve_resume,
+    set_is_readable,
+)
 
 FAST = [
     "-params",
@@ -58,6 +65,76 @@ def test_sets_are_complete_and_pruned(run_dir):
     assert not [n for n in os.listdir(run_dir) if ".partial" in n]
     marker = json.loads((run_dir / "rl_model_600_steps.complete").read_text())
     assert marker["model"] == "rl_model_600_steps.zip"
+    # The save at the end is a set too, with its step count.
+    steps, files = final_save(str(run_dir))
+    assert steps == 600 and files == {
+        "model": str(run_dir / "SkewFit-FourRooms-v0.zip"),
+        "replay_buffer": str(run_dir / "replay_buffer.pkl"),
+        "vae": str(run_dir / "vae.pt"),
+    }
+    assert json.loads((run_dir / "SkewFit-FourRooms-v0.complete").read_text())["num_timesteps"] == 600
+
+
+def _copy_run(run_dir, folder):
+    folder.mkdir()
+    for name in os.listdir(run_dir):
+        if os.path.isfile(run_dir / name):
+            (folder / name).write_bytes((run_dir / name).read_bytes())
+    return folder
+
+
+def test_resume_takes_the_newest_complete_save_final_or_set(run_dir, tmp_path):
+    folder = _copy_run(run_dir, tmp_path / "copy")
+    final, marker = str(folder / "SkewFit-FourRooms-v0.zip"), folder / "SkewFit-FourRooms-v0.complete"
+    # A tie (both at 600 steps): the checkpoint set; without final=True (the sweep's use) always a set.
+    assert resolve_resume(str(folder), final=True)[0] == str(folder / "rl_model_600_steps.zip")
+    data = json.loads(marker.read_text())
+    marker.write_text(json.dumps({**data, "num_timesteps": 620}))  # as a save after SIGTERM at 620 steps
+    assert resolve_resume(str(folder), final=True) == (final, f"resuming from the final save at 620 steps ({final})")
+    assert resolve_resume(str(folder))[0] == str(folder / "rl_model_600_steps.zip")
+    # A final save whose buffer does not open is skipped, with the reason.
+    buffer = folder / "replay_buffer.pkl"
+    good_buffer = buffer.read_bytes()
+    buffer.write_bytes(b"")
+    path, note = resolve_resume(str(folder), final=True)
+    assert path == str(folder / "rl_model_600_steps.zip")
+    assert "skipped the final save at 620 steps (replay_buffer.pkl: EOFError: Ran out of input)" in note
+    # -i <run>/<ENV>.zip with that buffer beside it and no marker (a writer without atomic renames): the newest set.
+    marker.unlink()
+    path, note = resolve_resume(final, final=True)
+    assert path == str(folder / "rl_model_600_steps.zip") and f"{final} is unusable (replay_buffer.pkl: EOFError" in note
+    # No marker, files intact (killed just before it): -i RUN_FOLDER says the final save is incomplete.
+    buffer.write_bytes(good_buffer)
+    path, note = resolve_resume(str(folder), final=True)
+    assert path == str(folder / "rl_model_600_steps.zip") and "the final save (SkewFit-FourRooms-v0.zip) is incomplete" in note
+    assert resolve_resume(final, final=True) == (final, f"resuming from {final}")  # named, and its files open
+    # Nothing else to resume from: one line.
+    for name in os.listdir(folder):
+        if name.startswith("rl_model_"):
+            (folder / name).unlink()
+    buffer.write_bytes(b"")
+    with pytest.raises(ValueError, match=r"EOFError: Ran out of input, and no complete checkpoint set in"):
+        resolve_resume(final, final=True)
+
+
+def test_leftovers_of_dead_writers_are_removed(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead_pid, live_pid = int(dead.stdout), os.getpid()
+    (tmp_path / "sub").mkdir()
+    names = {
+        f"replay_buffer.partial.{dead_pid}.pkl": True,
+        f"sub/vecnormalize.partial.{dead_pid}.pkl": True,
+        f".vae.pt.partial.{dead_pid}.abc123.tmp": True,
+        "rl_model_400_steps.partial.zip": True,  # an older version's name: no writer to wait for
+        f"rl_model_400_steps.partial.{live_pid}.zip": False,  # being written
+        "rl_model_400_steps.zip": False,
+        "partial.txt": False,
+    }
+    for name in names:
+        (tmp_path / name).write_bytes(b"x" * 10)
+    removed = remove_leftovers(str(tmp_path))
+    assert sorted(removed) == sorted((str(tmp_path / n), 10) for n, gone in names.items() if gone)
+    assert {n for n in names if (tmp_path / n).exists()} == {n for n, gone in names.items() if not gone}
 
 
 def test_resume_falls_back_over_an_incomplete_or_corrupt_set(run_dir, tmp_path):
@@ -162,3 +239,38 @@ def test_killed_during_a_write_resumes_from_the_previous_set(kind, tmp_path):
     assert "resuming from the checkpoint set at 200 steps" in result.stdout
     data, _, _ = load_from_zip_file(str(tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_2" / "SkewFit-FourRooms-v0.zip"))
     assert data["num_timesteps"] == 400  # the step count went on from the set it resumed from
+
+
+@pytest.mark.parametrize("kind", ["replay_buffer", "vae", "model", "marker"])
+def test_killed_during_the_final_save_resumes_from_the_newest_complete_set(kind, tmp_path):
+    """SIGKILL half-way through one file of the save at the end (sets at 200 and 400, the end at
+    500): no final name holds a truncated file, and -i RUN_FOLDER resumes from the set at 400,
+    saying so in one line, after removing the half-written temporary file."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    helper = os.path.join(os.path.dirname(__file__), "kill_during_write.py")
+    args = ["train", "-n", "500", "-f", "logs", "--save-freq", "200", *RUN, *FAST]
+    proc = subprocess.run(
+        [sys.executable, helper, kind, "3", *args], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == -signal.SIGKILL, proc.stderr[-3000:]
+    folder = tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1"
+    assert [steps for steps, _ in complete_sets(str(folder))] == [400, 200] and final_save(str(folder)) is None
+    present = {k: str(folder / n) for k, n in (("replay_buffer", "replay_buffer.pkl"), ("vae", "vae.pt"))}
+    present = {k: p for k, p in present.items() if os.path.exists(p)}
+    if (folder / "SkewFit-FourRooms-v0.zip").exists():
+        present["model"] = str(folder / "SkewFit-FourRooms-v0.zip")
+    assert set_is_readable({"model": str(folder / "rl_model_400_steps.zip"), **present}) is None
+    leftovers = [n for n in os.listdir(folder) if ".partial." in n]
+    assert len(leftovers) == 1  # the half-written file, under its temporary name
+    result = run_cli(["train", "-n", "100", "-f", "logs", "-i", str(folder), *RUN, *FAST], tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    said = [line for line in result.stdout.splitlines() if line.startswith("resuming from")]
+    assert len(said) == 1 and said[0].startswith(
+        f"resuming from the checkpoint set at 400 steps ({folder}/rl_model_400_steps.zip)"
+    )
+    assert ("the final save (SkewFit-FourRooms-v0.zip) is incomplete" in said[0]) == (kind == "marker")
+    assert "removed 1 temporary file of an interrupted write" in result.stdout and not (folder / leftovers[0]).exists()
+    data, _, _ = load_from_zip_file(str(tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_2" / "SkewFit-FourRooms-v0.zip"))
+    assert data["num_timesteps"] == 500

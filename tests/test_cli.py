@@ -111,31 +111,7 @@ def test_bundled_configs_are_installed():
     assert {k: v for k, v in skew.items() if k not in rest} == {k: v for k, v in default.items() if k not in rest}
 
 
-@pytest.mark.parametrize(
-    "args, message",
-    [
-        (["train", "--env", "SkewFit/FourRoom-v0"], "unknown --env 'SkewFit/FourRoom-v0'"),
-        (["train", "--algo", "sacc"], "unknown --algo 'sacc'"),
-        (["train", "--variant", "nope", "-n", "10"], "no --variant 'nope'"),
-        (["fly"], "unknown command 'fly'"),
-        (["oracle", "--alpha", "1"], "alpha"),
-        (["train", "--final-eval-episodes", "-1"], "--final-eval-episodes must be >= 0"),
-        (["train", "-n", "0"], "-n must be a number of env steps >= 1"),
-        (["train", "-n", "-5"], "-n must be a number of env steps >= 1"),
-        (["train", "-n", "50", "-params", "learning_starts:abc"], "a string without quotes"),
-        (["train", "-n", "50", "-params", "replay_buffer_class:SkewFitReplayBufferX"], "SkewFitReplayBufferX"),
-        (
-            ["train", "-n", "50", "-params", "callback:[{'sb3_skewfit.callbacks.VAETrainingCallbackX': dict()}]"],
-            "VAETrainingCallbackX",
-        ),
-    ],
-)
-def test_bad_input_is_one_line_without_traceback(args, message, tmp_path):
-    result = run(args, tmp_path, timeout=120)
-    assert result.returncode == 2, result.stderr
-    assert message in result.stderr
-    assert "Traceback" not in result.stderr
-    assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
+# Bad input (one line, no traceback): tests/test_cli_errors.py.
 
 
 def test_train_then_enjoy_and_resume(tmp_path):
@@ -246,11 +222,13 @@ def test_version_and_train_help(tmp_path):
     assert "``" not in result.stdout and ":class:" not in result.stdout
 
 
-def test_sigterm_saves_the_model_and_vae(tmp_path):
+def test_sigterm_saves_then_exits_143_and_resume_takes_that_save(tmp_path):
     import signal
     import subprocess
     import sys
     import time
+
+    from sb3_skewfit.checkpoints import complete_sets, final_save, resolve_resume
 
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     proc = subprocess.Popen(
@@ -270,6 +248,8 @@ def test_sigterm_saves_the_model_and_vae(tmp_path):
             "--final-eval-episodes",
             "0",
             "--no-progress",
+            "--save-freq",
+            "150",
             *FAST,
         ],
         cwd=tmp_path,
@@ -285,8 +265,16 @@ def test_sigterm_saves_the_model_and_vae(tmp_path):
         time.sleep(0.5)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, stderr[-2000:]
-    assert (run_dir / "SkewFit-FourRooms-v0.zip").is_file() and (run_dir / "vae.pt").is_file()
+    # Saved, then the exit status of a terminated process, and one line saying where.
+    assert proc.returncode == 128 + signal.SIGTERM, stderr[-2000:]
+    steps, files = final_save(str(run_dir))
+    line = f"sb3_skewfit train: stopped by SIGTERM; saved {steps} steps to logs/sac/SkewFit-FourRooms-v0_1"
+    assert stderr.strip().splitlines() == [f"{line} (resume with -i logs/sac/SkewFit-FourRooms-v0_1)"]
+    assert files["model"] == str(run_dir / "SkewFit-FourRooms-v0.zip") and files["vae"] == str(run_dir / "vae.pt")
+    # The save at the signal is newer than the last checkpoint set: -i RUN_FOLDER takes it, and says so.
+    assert steps > complete_sets(str(run_dir))[0][0]
+    model, note = resolve_resume(str(run_dir), final=True)
+    assert model == files["model"] and note == f"resuming from the final save at {steps} steps ({model})"
 
 
 def test_dotted_params_set_one_keyword_of_a_dict_entry():

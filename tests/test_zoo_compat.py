@@ -135,7 +135,7 @@ def test_resolution_applies_dotted_params_and_checks_values(tmp_path):
     # The same entry and overrides give one file; other overrides another.
     assert resolved.write(str(tmp_path)) == resolved.write(str(tmp_path))
     assert door.write(str(tmp_path)) != resolved.write(str(tmp_path)) and len(os.listdir(tmp_path)) == 2
-    message = r"no --variant 'nope' for SkewFit/FourRooms-v0 in .*sac\.yml: variants are \['her', 'mle'\]"
+    message = r"no --variant 'nope' for SkewFit/FourRooms-v0 in .*sac\.yml: variants are \[.*'her', 'mle'\]"
     with pytest.raises(CLIError, match=message):
         resolve_entry(sac, "SkewFit/FourRooms-v0", "nope")
     (tmp_path / "bad.yml").write_text("E: {n_timesteps: 1, policy_kwargs: 'dict(net_arch=[1,'}\n")
@@ -170,3 +170,98 @@ def test_plain_rl_zoo3_trains_from_a_resolved_config(tmp_path):
     assert type(buffer) is SkewFitReplayBuffer and buffer.alpha == -0.5
     # The VAE callback trained the density model and refreshed the buffer's log densities.
     assert np.isfinite(buffer.log_density[: buffer.pos]).any()
+
+
+# ------------------------------------------------------------------ run folders and the final save
+def _manager(log_folder, uuid_str=""):
+    import argparse
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    import sb3_skewfit.envs  # noqa: F401  (registers the env id)
+
+    return ExperimentManager(argparse.Namespace(), "sac", "SkewFit/FourRooms-v0", str(log_folder), uuid_str=uuid_str)
+
+
+def test_rl_zoo3_names_the_run_folder_early_and_creates_it_late(tmp_path):
+    """What claim_run_folder relies on: the name is picked in __init__, nothing is created there, and
+    setup_experiment creates the folder (create_log_folder) before anything uses it."""
+    import inspect
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    (tmp_path / "sac" / "SkewFit-FourRooms-v0_4").mkdir(parents=True)
+    manager = _manager(tmp_path)
+    assert manager.save_path == os.path.join(f"{tmp_path}/sac/", "SkewFit-FourRooms-v0_5")
+    assert manager.params_path == f"{manager.save_path}/SkewFit-FourRooms-v0"
+    assert sorted(os.listdir(tmp_path / "sac")) == ["SkewFit-FourRooms-v0_4"]  # nothing created yet
+    assert _manager(tmp_path, "_abc").save_path.endswith("SkewFit-FourRooms-v0_5_abc")
+    source = inspect.getsource(ExperimentManager.setup_experiment)
+    assert source.index("self.create_log_folder()") < source.index("self.create_callbacks()")
+    assert source.index("self.create_log_folder()") < source.index("self.create_envs(")
+    assert "makedirs(self.params_path, exist_ok=True)" in inspect.getsource(ExperimentManager.create_log_folder)
+
+
+def _claim_after(barrier, log_folder, queue):
+    manager = _manager(log_folder)  # every process picks its number before any creates a folder
+    barrier.wait()
+    _zoo_compat.claim_run_folder(manager)
+    queue.put((manager.save_path, manager.params_path, os.path.isdir(manager.params_path)))
+
+
+def test_runs_started_together_get_their_own_folders(tmp_path):
+    import multiprocessing
+
+    n = 6
+    context = multiprocessing.get_context("fork")
+    barrier, queue = context.Barrier(n), context.Queue()
+    workers = [context.Process(target=_claim_after, args=(barrier, tmp_path, queue)) for _ in range(n)]
+    for worker in workers:
+        worker.start()
+    claimed = [queue.get(timeout=60) for _ in workers]
+    for worker in workers:
+        worker.join(timeout=60)
+    assert all(worker.exitcode == 0 for worker in workers)
+    folders = sorted(os.path.basename(save_path) for save_path, _, _ in claimed)
+    assert folders == sorted(f"SkewFit-FourRooms-v0_{i}" for i in range(1, n + 1))
+    assert all(params == f"{save}/SkewFit-FourRooms-v0" and made for save, params, made in claimed)
+    # The same with a uuid suffix and a folder of another number in the way.
+    manager = _manager(tmp_path, "_x")
+    (tmp_path / "sac" / "SkewFit-FourRooms-v0_7_x").mkdir()
+    _zoo_compat.claim_run_folder(manager)
+    assert manager.save_path.endswith("SkewFit-FourRooms-v0_8_x") and os.path.isdir(manager.params_path)
+
+
+def test_final_save_writes_are_the_files_rl_zoo3_saves(tmp_path):
+    """final_save_writes lists, in order, exactly what ExperimentManager.save_trained_model writes."""
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    written: list[str] = []
+
+    class VecNormalize:
+        def save(self, path):
+            written.append(str(path))
+
+    class Model:
+        def save(self, path):
+            written.append(str(path) if str(path).endswith(".zip") else f"{path}.zip")  # SB3 adds .zip
+
+        def save_replay_buffer(self, path):
+            written.append(str(path))
+
+        def get_vec_normalize_env(self):
+            return VecNormalize()
+
+    manager = types.SimpleNamespace(
+        save_path=str(tmp_path / "run_1"),
+        params_path=str(tmp_path / "run_1" / "Env-v0"),
+        env_name="Env-v0",
+        save_replay_buffer=True,
+        normalize=True,
+    )
+    ExperimentManager.save_trained_model(manager, Model())  # type: ignore[arg-type]
+    ours = _zoo_compat.final_save_writes(manager, Model())
+    assert sorted(os.path.normpath(p) for _, p, _ in ours) == sorted(os.path.normpath(p) for p in written)
+    assert [key for key, _, _ in ours] == ["replay_buffer", "vecnormalize", "model"]
+    manager.save_replay_buffer = manager.normalize = False
+    assert [key for key, _, _ in _zoo_compat.final_save_writes(manager, Model())] == ["model"]

@@ -316,9 +316,13 @@ class VAETrainingCallback(BaseCallback):
             model_obs = vec_normalize.normalize_obs(obs)
         self.model._last_obs = model_obs
 
+    #: Write ``<save_path>/vae.pt`` when training ends; False where the VAE is a file of a final
+    #: save written by someone else (the zoo's ExperimentManager writes it with the model).
+    save_at_training_end = True
+
     def _on_training_end(self) -> None:
         # Not after a failed set-up (e.g. a corrupt checkpoint): that error must surface, not a save.
-        if self.save_path is not None and getattr(self, "_initialised", False):
+        if self.save_path is not None and self.save_at_training_end and getattr(self, "_initialised", False):
             self.save(os.path.join(self.save_path, "vae.pt"))
 
     # ------------------------------------------------------------------ the work

@@ -56,6 +56,7 @@ from sb3_skewfit.sweep.runs import (
     run_local,
 )
 from sb3_skewfit.sweep.spec import RunSpec, Sweep, SweepError
+from sb3_skewfit.zoo_config import plain_text
 
 __all__ = [
     "LOCK_STALE_S",
@@ -78,7 +79,7 @@ __all__ = [
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="sb3_skewfit sweep",
-        description=(__doc__ or "").split("\n\n")[0],
+        description=plain_text((__doc__ or "").split("\n\n")[0]),
         epilog="Re-running the same command finishes an interrupted sweep; --report aggregates it.",
     )
     parser.add_argument("sweep_file", nargs="?", help="a sweep YAML (keys as in the flags below)")

@@ -50,8 +50,9 @@ def save_vae(
     """
     Save a VAE, its optimizer state and extra plain data to one file.
 
-    The file is written next to ``path`` under a temporary name and then renamed over it, so an
-    interrupted save never leaves a half-written file in place of a good one.
+    The file is written next to ``path`` under a temporary name (``.<name>.partial.<pid>.*.tmp``)
+    and then renamed over it, so an interrupted save never leaves a half-written file in place of a
+    good one.
 
     :param path: file to write; missing parent folders are created
     :param model: the VAE
@@ -75,7 +76,7 @@ def save_vae(
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    fd, tmp_path = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.", suffix=".tmp")
+    fd, tmp_path = tempfile.mkstemp(dir=folder, prefix=f".{os.path.basename(path)}.partial.{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
             torch.save(checkpoint, f)
