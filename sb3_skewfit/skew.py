@@ -220,3 +220,33 @@ class SIRSampler:
         if self.cdf is None:
             return np.full(self.items.size, 1.0 / self.items.size)
         return np.diff(self.cdf, prepend=0.0)
+
+
+def skewed_tv(
+    name: str, log_a: np.ndarray, log_b: np.ndarray, alpha: float, max_weight_ratio: float | None = None
+) -> dict[str, float]:
+    """How far apart p_skewed is under two log-density estimates of the same states.
+
+    Restricted to the states finite in both (at least 2, else ``{}``), each estimate gives the
+    (truncated) skew weights of Eq. 3; returns ``{name}_tv`` (their total variation),
+    ``{name}_ess_fraction`` (the ESS of the first weights over those states, to read beside the TV:
+    a p_skewed with all its mass on one state under both estimates also scores TV ~0) and
+    ``{name}_slots`` (how many states were compared).
+
+    :param name: prefix of the keys
+    :param log_a: (N,) the first estimate
+    :param log_b: (N,) the second estimate
+    :param alpha: skew exponent
+    :param max_weight_ratio: the truncation of :func:`truncate_weights`, or None
+    """
+    a, b = np.asarray(log_a, dtype=np.float64), np.asarray(log_b, dtype=np.float64)
+    both = np.isfinite(a) & np.isfinite(b)
+    if both.sum() < 2:
+        return {}
+    first = truncate_weights(skew_weights(a[both], alpha), max_weight_ratio)
+    second = truncate_weights(skew_weights(b[both], alpha), max_weight_ratio)
+    return {
+        f"{name}_tv": total_variation(first, second),
+        f"{name}_ess_fraction": effective_sample_size(first) / first.size,
+        f"{name}_slots": float(both.sum()),
+    }

@@ -120,6 +120,48 @@ def test_refresh_matches_model_and_skews_sir():
     assert (skewed_goals**2).sum(-1).mean() > (ag**2).sum(-1).mean() + 0.1
 
 
+def test_density_candidates_build_p_skewed_by_sir_over_a_uniform_draw():
+    full, venv = make_buffer(alpha=-1.0, seed=0, size=1000)
+    some, _ = make_buffer(alpha=-1.0, seed=0, size=1000, venv=venv, density_candidates=300)
+    every, _ = make_buffer(alpha=-1.0, seed=0, size=1000, venv=venv, density_candidates=10_000)
+    fill([full, some, every], venv, 800)
+    model = QuadraticDensity((N_BITS,))
+    reference = full.refresh(model)
+    # M above the buffer's size: exactly the full refresh.
+    assert every.refresh(model) == reference
+    np.testing.assert_array_equal(every.log_density, full.log_density)
+    stats = some.refresh(model)
+    assert stats["n_density_candidates"] == 300 and stats["n_states"] == reference["n_states"] == 800
+    estimated = np.isfinite(some.log_density)
+    assert estimated.sum() == 300
+    # SIR over the candidates: only they are drawn, with frequencies q^alpha renormalised over them.
+    valid = some.valid_slots()
+    candidates = valid[estimated.reshape(-1)[valid]]
+    draws = np.ravel_multi_index(some.sample_skewed_slots(300_000), some.ep_length.shape)
+    assert set(np.unique(draws)) <= set(candidates)
+    w = skew_weights(some.log_density.reshape(-1)[candidates], -1.0)
+    freq = np.bincount(draws, minlength=some.ep_length.size)[candidates] / draws.size
+    np.testing.assert_allclose(freq, w, atol=0.003)
+    # The others keep their last estimate: a second refresh draws new candidates, the old stay.
+    first = some.log_density.copy()
+    second = some.refresh(QuadraticDensity((N_BITS,), scale=2.0))
+    kept = np.isfinite(first) & ~np.isclose(some.log_density, 2.0 * first)
+    np.testing.assert_array_equal(some.log_density[kept], first[kept])
+    assert 0 < second["refresh_change_slots"] < 300  # the slots drawn both times
+
+    # Consistent: the goals drawn are distributed over states as the full refresh's (bits set).
+    def ones_histogram(buffer):
+        goals = buffer.sample_skewed_goals(200_000)
+        return np.bincount((goals > 0.5).sum(-1), minlength=N_BITS + 1) / len(goals)
+
+    some.refresh(model)
+    full_hist, some_hist = ones_histogram(full), ones_histogram(some)
+    assert 0.5 * np.abs(full_hist - some_hist).sum() < 0.05
+    assert stats["ess_fraction"] == pytest.approx(reference["ess_fraction"], rel=0.15)
+    with pytest.raises(ValueError, match="density_candidates must be None"):
+        make_buffer(density_candidates=1)
+
+
 class NoisyDensity(QuadraticDensity):
     """log q = -||x||^2 plus Gaussian noise of std ``noise`` nats on every call."""
 

@@ -607,12 +607,13 @@ def test_cli_bad_config_is_one_line(params, message, tmp_path):
     assert len([line for line in result.stderr.splitlines() if "error" in line]) == 1
 
 
-def test_readme_pixel_example_runs():
+def test_guide_pixel_example_runs():
     import re
     from pathlib import Path
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    block = re.search(r"## From pixels.*?```python\n(.*?)```", text, re.S).group(1)
+    # The pixel example of the user guide (docs/guide/pixels.md), as a reader copies it.
+    text = (Path(__file__).resolve().parents[1] / "docs" / "guide" / "pixels.md").read_text()
+    block = re.search(r"```python\n(.*?)```", text, re.S).group(1)
     code = block
     # Same code, a budget that fits a unit test.
     for old, new in [

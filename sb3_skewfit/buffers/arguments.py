@@ -164,6 +164,16 @@ def _density_estimator(value: Any) -> str:
     return value
 
 
+def _density_candidates(value: Any) -> int | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 2:
+        raise ValueError(
+            f"density_candidates must be None (every stored state) or an integer >= 2 (states per refresh), got {value!r}"
+        )
+    return int(value)
+
+
 def _estimator_noise_samples(value: Any) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"estimator_noise_samples must be an integer >= 0 (0 disables the diagnostic), got {value!r}")
@@ -213,6 +223,7 @@ _CHECKS: dict[str, Callable[[Any], Any]] = {
     "refresh_chunk_size": _refresh_chunk_size,
     "prior_pool_size": int,
     "estimator_noise_samples": _estimator_noise_samples,
+    "density_candidates": _density_candidates,
     "observation_space": _goal_observation_space,
     "latent_observation_space": _latent_observation_space,
     "prior_goal_distribution": _one_of("prior_goal_distribution", PRIOR_GOAL_DISTRIBUTIONS),

@@ -4,9 +4,8 @@ On top of SB3's :class:`~stable_baselines3.HerReplayBuffer` (through
 :class:`~sb3_skewfit.buffers.CompactHerReplayBuffer`, which stores image keys once per transition)
 it keeps, for every stored transition, the density model's estimate log q(s') of the state reached
 (the ``next_observations`` achieved goal, as the 2019 code did), and from them p_skewed(s)
-proportional to q(s)^alpha (Eq. 3). It is sampled
-by SIR (:class:`~sb3_skewfit.skew.SIRSampler`); the table is rebuilt only by :meth:`refresh`, which
-the :class:`~sb3_skewfit.callbacks.VAETrainingCallback` calls after each density-model update.
+proportional to q(s)^alpha (Eq. 3), sampled by SIR (:class:`~sb3_skewfit.skew.SIRSampler`). The
+table is rebuilt only by :meth:`refresh`, after each density-model update.
 
 Each sampled transition gets its desired goal from one of four sources (App. C.3, Alg. 2 l. 14-15;
 the defaults are the paper's 20% rollout / 30% future / 50% exploration goal distribution):
@@ -48,7 +47,7 @@ from sb3_skewfit.skew import (
     count_unusable,
     effective_sample_size,
     skew_weights,
-    total_variation,
+    skewed_tv,
     truncate_weights,
     weight_entropy,
 )
@@ -97,6 +96,10 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
         clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
         (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
+    :param density_candidates: M: a skewed refresh estimates log q of M stored states drawn
+        uniformly and builds p_skewed by SIR over them (consistent with Eq. 3 over the whole buffer
+        as M grows; latents are still re-encoded for every frame); the others keep their last
+        estimate. None (default): every stored state, as the paper
     :param estimator_noise_samples: at each skewed refresh, this many random slots get a second,
         independent estimate of log q from the same model; ``refresh_stats`` then holds
         ``estimator_noise_tv``, the total variation between p_skewed restricted to those slots
@@ -158,6 +161,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         prior_pool_size: int = 10_000,
         max_weight_ratio: float | None = None,
         estimator_noise_samples: int = 1024,
+        density_candidates: int | None = None,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -182,6 +186,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             refresh_chunk_size=refresh_chunk_size,
             prior_pool_size=prior_pool_size,
             estimator_noise_samples=estimator_noise_samples,
+            density_candidates=density_candidates,
         )
         super().__init__(
             buffer_size,
@@ -209,6 +214,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         self.refresh_chunk_size: int = checked["refresh_chunk_size"]
         self.prior_pool_size: int = checked["prior_pool_size"]
         self.estimator_noise_samples: int = checked["estimator_noise_samples"]
+        self.density_candidates: int | None = checked["density_candidates"]
         # Never a draw from numpy's global generator: HER-configured, this buffer must reproduce
         # HerReplayBuffer's run under the same model seed exactly.
         self.rng = make_generator(seed)
@@ -226,6 +232,12 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
 
     # Pickled, until the ring is full, only in their filled rows (and the value of a row never written).
     _SLOT_ARRAYS = (*CompactHerReplayBuffer._SLOT_ARRAYS, ("log_density", np.nan), ("_in_table", False))
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        # Buffers pickled before these options existed: their defaults (and the earlier name).
+        state.setdefault("estimator_noise_samples", state.pop("stability_samples", 1024))
+        state.setdefault("density_candidates", None)
+        super().__setstate__(state)
 
     def add(  # type: ignore[override]
         self,
@@ -276,23 +288,28 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             stats.update(self._follow_density_model(density_model))
             self.skew_active = bool(skew) and self.alpha != 0.0
             if self._log_density_needed:
-                log_q = self._estimate_log_density(density_model, b_idx, e_idx)
-                previous = self.log_density[b_idx, e_idx].copy()  # the last refresh's model; NaN: new slots
-                self.log_density[b_idx, e_idx] = log_q
+                table = self._density_candidates(valid.size)  # positions (into valid) of the table's slots
+                est_b, est_e = b_idx[table], e_idx[table]
+                log_q = self._estimate_log_density(density_model, est_b, est_e)
+                previous = self.log_density[est_b, est_e].copy()  # the last refresh's model; NaN: new slots
+                self.log_density[est_b, est_e] = log_q
                 self._log_density_fill = float(np.mean(log_q))
+                stats["n_density_candidates"] = float(table.size)
             else:
                 self.log_density[b_idx, e_idx] = np.nan
                 log_q = None
             if self.skew_active:
                 assert log_q is not None
                 w = truncate_weights(skew_weights(log_q, self.alpha), self.max_weight_ratio)
-                self._sir = SIRSampler(valid, w)
-                stats["ess"] = effective_sample_size(w)
-                stats["ess_fraction"] = stats["ess"] / valid.size
+                self._sir = SIRSampler(valid[table], w)
+                # ESS over the table's slots, as a fraction: the estimate of the buffer's fraction.
+                stats["ess_fraction"] = effective_sample_size(w) / table.size
+                stats["ess"] = stats["ess_fraction"] * valid.size
                 stats["weight_entropy"] = weight_entropy(w, normalise=True)
-                stats.update(self._estimator_noise(density_model, b_idx, e_idx, log_q))
-                stats.update(self._refresh_change(previous, log_q))
+                stats.update(self._estimator_noise(density_model, est_b, est_e, log_q))
+                stats.update(skewed_tv("refresh_change", previous, log_q, self.alpha, self.max_weight_ratio))
             else:
+                table = np.arange(valid.size)
                 self._sir = SIRSampler(valid)
                 stats["ess"] = float(valid.size)
                 stats["ess_fraction"] = 1.0
@@ -304,6 +321,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
                 # NaN / +inf estimates get no skew weight; counted so a broken model shows.
                 stats["n_unusable_log_density"] = float(count_unusable(log_q))
             self._refresh_prior_goals(density_model)
+            b_idx, e_idx = b_idx[table], e_idx[table]
         self._in_table[b_idx, e_idx] = True
         self.n_refreshes += 1
         self.refresh_stats = stats
@@ -332,26 +350,16 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             return {}
         pick = self.rng.choice(b_idx.size, size=m, replace=False)
         again = self._estimate_log_density(model, b_idx[pick], e_idx[pick])
-        cap = self.max_weight_ratio
-        first = truncate_weights(skew_weights(log_q[pick], self.alpha), cap)
-        second = truncate_weights(skew_weights(again, self.alpha), cap)
-        return {
-            "estimator_noise_tv": total_variation(first, second),
-            "estimator_noise_ess_fraction": effective_sample_size(first) / m,
-            "log_density_noise": float(np.mean(np.abs(log_q[pick] - again))),
-        }
+        stats = skewed_tv("estimator_noise", log_q[pick], again, self.alpha, self.max_weight_ratio)
+        stats.pop("estimator_noise_slots", None)
+        return {**stats, "log_density_noise": float(np.mean(np.abs(log_q[pick] - again)))}
 
-    def _refresh_change(self, previous: np.ndarray, log_q: np.ndarray) -> dict[str, float]:
-        """How much p_skewed moved from the last refresh to this one (the model trained in between):
-        the total variation between p_skewed under the two refreshes' log q, restricted to the
-        slots both estimated; none before a second skewed estimate exists."""
-        both = np.isfinite(previous) & np.isfinite(log_q)
-        if both.sum() < 2:
-            return {}
-        cap = self.max_weight_ratio
-        before = truncate_weights(skew_weights(previous[both], self.alpha), cap)
-        after = truncate_weights(skew_weights(log_q[both], self.alpha), cap)
-        return {"refresh_change_tv": total_variation(before, after), "refresh_change_slots": float(both.sum())}
+    def _density_candidates(self, n_valid: int) -> np.ndarray:
+        """Positions (into the valid slots) whose log q a refresh estimates: all, or M uniform."""
+        m = self.density_candidates
+        if m is None or m >= n_valid:
+            return np.arange(n_valid)
+        return np.sort(self.rng.choice(n_valid, size=m, replace=False))
 
     def _check_density_model(self, model: DensityModel) -> None:
         goal_shape = self.density_space.shape
