@@ -180,8 +180,12 @@ def test_training_killed_at_random_moments_finishes(tmp_path):
     cli = [sys.executable, "-m", "sb3_skewfit.cli", "train", "-f", "logs", "--save-freq", "150", *RUN, *FAST]
     runs = tmp_path / "logs" / "sac"
 
+    def run_folders():  # <ENV>_<n>, by n (not resolved_configs/)
+        folders = [p for p in runs.iterdir() if p.name.rsplit("_", 1)[-1].isdigit()] if runs.is_dir() else []
+        return sorted(folders, key=lambda p: int(p.name.rsplit("_", 1)[1]))
+
     def newest_with_a_set():
-        folders = sorted(runs.iterdir(), key=lambda p: int(p.name.rsplit("_", 1)[1])) if runs.is_dir() else []
+        folders = run_folders()
         good = [f for f in folders if complete_sets(str(f))]
         return good[-1] if good else None
 
@@ -201,7 +205,7 @@ def test_training_killed_at_random_moments_finishes(tmp_path):
         time.sleep(rng.uniform(8.0, 20.0))
         proc.send_signal(signal.SIGKILL)
         proc.wait()
-    final = sorted(runs.iterdir(), key=lambda p: int(p.name.rsplit("_", 1)[1]))[-1]
+    final = run_folders()[-1]
     assert (final / "SkewFit-FourRooms-v0.zip").is_file()
     # Every resume started from a later set than the one before: no work was redone.
     assert len(steps_seen) >= 3 and steps_seen == sorted(steps_seen) and len(set(steps_seen)) == len(steps_seen)

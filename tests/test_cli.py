@@ -316,3 +316,24 @@ def test_dotted_params_reach_the_trained_buffer(tmp_path):
 
     buffer = load_from_pkl(str(tmp_path / "logs" / "sac" / "SkewFit-FourRooms-v0_1" / "replay_buffer.pkl"))
     assert buffer.alpha == -0.25 and buffer.n_importance_samples == 10  # the rest of the config's kwargs kept
+
+
+def test_a_signal_during_the_final_save_waits_for_it():
+    import signal
+
+    from sb3_skewfit.exp_manager import RunRecord, signals_stop_training
+
+    before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    run = RunRecord(save_path="run")
+    with signals_stop_training(run):
+        run.saving = True
+        os.kill(os.getpid(), signal.SIGTERM)  # recorded; the save goes on
+        assert run.signal == signal.SIGTERM
+        run.saving = False
+        os.kill(os.getpid(), signal.SIGINT)  # a second signal: ignored
+    assert run.signal == signal.SIGTERM
+    run = RunRecord(save_path="run")
+    with pytest.raises(KeyboardInterrupt), signals_stop_training(run):
+        os.kill(os.getpid(), signal.SIGTERM)  # during training: ends it, as Ctrl-C does
+    assert run.signal == signal.SIGTERM
+    assert (signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)) == before  # restored
