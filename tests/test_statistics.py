@@ -6,7 +6,6 @@ import shutil
 
 import numpy as np
 import pytest
-import yaml
 from scipy import stats
 
 from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
@@ -55,7 +54,11 @@ def _fake_run(out, run_id, env, seed, successes, alpha):
     resolved.parent.mkdir(parents=True)
     resolved.write_text(f"hyperparams = {{'{env}': dict(seed={seed})}}\n")
     (params / "config.yml").write_text(f"- - replay_buffer_class\n  - SkewFitReplayBuffer\n- - alpha: {alpha}\n")
-    (params / "args.yml").write_text(yaml.safe_dump([["conf_file", str(resolved)], ["seed", seed]]))
+    # As rl_zoo3 writes it: python-tagged YAML.
+    (params / "args.yml").write_text(
+        f"!!python/object/apply:collections.OrderedDict\n- - - algo\n    - sac\n  - - conf_file\n    - {resolved}\n"
+        f"  - - seed\n    - {seed}\n"
+    )
     final = {"n_episodes": len(successes), "success_rate": float(np.mean(successes)), "successes": successes}
     (folder / "final_evaluation.json").write_text(json.dumps(final))
     variant = run_id.split("_")[2]

@@ -6,6 +6,7 @@ import csv
 import glob
 import json
 import os
+import re
 import shutil
 from collections.abc import Iterator
 from typing import Any
@@ -100,16 +101,22 @@ def export_raw(sweep: Sweep) -> dict[str, str]:
     return exported
 
 
+def _conf_file(args_path: str) -> str | None:
+    """The ``conf_file`` of rl_zoo3's ``args.yml`` (read as text: it holds python-tagged YAML)."""
+    if not os.path.isfile(args_path):
+        return None
+    with open(args_path) as f:
+        match = re.search(r"^\s*- - conf_file\n\s+- (.+)$", f.read(), re.MULTILINE)
+    return match.group(1).strip().strip("'\"") if match else None
+
+
 def _config_files(folders: list[str]) -> dict[str, str]:
     """``config.yml`` and ``resolved_config.py`` of a run's newest attempt, where they exist."""
-    import yaml
-
     files: dict[str, str] = {}
     for folder in reversed(folders):
         for path in glob.glob(os.path.join(folder, "*", "config.yml")):
             files.setdefault("config.yml", path)
-            with open(os.path.join(os.path.dirname(path), "args.yml")) as f:
-                conf = dict(yaml.safe_load(f) or []).get("conf_file") if os.path.isfile(f.name) else None
+            conf = _conf_file(os.path.join(os.path.dirname(path), "args.yml"))
             resolved = os.path.join(os.path.dirname(path), "resolved_config.py")
             for candidate in (resolved, conf):
                 if candidate and str(candidate).endswith(".py") and os.path.isfile(str(candidate)):

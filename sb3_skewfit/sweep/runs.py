@@ -231,6 +231,11 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
                 with contextlib.suppress(subprocess.TimeoutExpired):
                     proc.wait(timeout=60)
                 raise
+        if rc in (130, 143):  # the CLI saved on SIGINT / SIGTERM from outside, then exited so
+            raise RuntimeError(
+                f"run {spec.run_id} stopped at {trained_steps(run_dir, spec.algo)} of {spec.n_timesteps} steps "
+                f"(exit {rc}, saved): the same command resumes it"
+            )
         if rc != 0:
             raise RuntimeError(f"run {spec.run_id} failed (exit {rc}): see {os.path.join(run_dir, 'train.log')}")
         result = collect_result(spec, run_dir)
