@@ -86,7 +86,7 @@ def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     skew = seed_summary([0.75, 0.5, 1.0])
     assert f"| {env} | sac default | -2 | 3 of 3 | {format_summary(skew)} |" in table
     comparison = compare_arms([0.25, 0.25, 0.0], [0.75, 0.5, 1.0])
-    assert f"| {env} | sac her | sac default | final success_rate | {format_comparison(comparison)} |" in table
+    assert f"| {env} | sac her | sac default | final success rate | {format_comparison(comparison)} |" in table
     exported = out / "report" / "runs" / sweep.runs()[0].run_id
     raw = json.loads((exported / "result.json").read_text())
     assert raw["final"]["successes"] == [1, 1, 0, 1]  # per episode, not only the mean
@@ -96,3 +96,8 @@ def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     again = report(sweep)
     assert open(again["table"]).read() == table
     assert json.loads(open(again["comparisons"]).read())[0]["p_value"] == pytest.approx(comparison["p_value"])
+    # A table of some seeds only, beside the full one.
+    first_two = Sweep(out=str(out), envs=[env], variants=[None, "her"], seeds=[0, 1], n_timesteps=100)
+    part = report(first_two, table="results_seeds_0-1.md")
+    assert part["table"].endswith("results_seeds_0-1.md") and open(paths["table"]).read() == table
+    assert f"| {env} | sac default | -2 | 2 of 2 | {format_summary(seed_summary([0.75, 0.5]))} |" in open(part["table"]).read()

@@ -96,6 +96,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--jobs", type=int, default=None, help="local runs at a time (default: the cores)")
     parser.add_argument("--ray-address", default=None, help="run on Ray: 'auto' or HOST:PORT (pip install sb3_skewfit[ray])")
     parser.add_argument("--report", action="store_true", help="aggregate the runs (finished and partial) and run nothing")
+    parser.add_argument(
+        "--table", default="results.md", help="the report's table file in <out>/report (e.g. one per set of --seeds)"
+    )
     parser.add_argument("--dry-run", action="store_true", help="list the runs and their state, run nothing")
     args = parser.parse_args(argv)
     flags = {
@@ -120,7 +123,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.jobs is not None and args.jobs < 1:
         raise SweepError(f"--jobs must be >= 1, got {args.jobs}")
     if args.report:
-        paths = report(sweep)
+        paths = report(sweep, table=args.table)
         with open(paths["table"]) as f:
             print(f.read())
         for path in paths.values():

@@ -139,14 +139,20 @@ def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     return out
 
 
+def _final_label(metric: str) -> str:
+    """The column of a final metric: ``final_distance`` as it is, ``success_rate`` as ``final success_rate``."""
+    return metric.replace("_", " ") if metric.startswith("final_") else f"final {metric.replace('_', ' ')}"
+
+
 def _final_value(result: dict[str, Any], metric: str) -> float | None:
     value = result["final"].get(metric)
     return float(value) if isinstance(value, (int, float)) else None
 
 
-def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
+def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str, str]:
     """Write ``<out>/report/``: the raw data of every finished run (:func:`export_raw`),
-    evaluations.csv/.json, curves_<metric>.png and results.md; return the paths.
+    evaluations.csv/.json, curves_<metric>.png, the table ``table`` (results.md; a sweep
+    restricted to some seeds may name its own) and its comparisons (JSON); return the paths.
 
     The table is built from the exported raw files alone, so a committed report folder rebuilds
     it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone.
@@ -162,7 +168,7 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     paths = {
         "csv": os.path.join(folder, "evaluations.csv"),
         "json": os.path.join(folder, "evaluations.json"),
-        "table": os.path.join(folder, "results.md"),
+        "table": os.path.join(folder, table),
     }
     columns = ["run_id", "algo", "env", "variant", "override", "alpha", "seed", "step", "metric", "value", "finished"]
     with open(paths["csv"], "w", newline="") as f:
@@ -206,7 +212,7 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     )
     lines.append(
         "| env | method | alpha | runs done | "
-        + " | ".join(f"final {m}" for m in metrics)
+        + " | ".join(_final_label(m) for m in metrics)
         + f" | success, last {last_n} | per seed (final success) |"
     )
     lines.append("|---|---|---|---|" + "---|" * len(metrics) + "---|---|")
@@ -234,9 +240,9 @@ def report(sweep: Sweep, last_n: int = 2) -> dict[str, str]:
     lines += _comparison_lines(finals, metrics)
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
-    with open(os.path.join(folder, "comparisons.json"), "w") as f:
+    paths["comparisons"] = os.path.join(folder, os.path.splitext(table)[0] + "_comparisons.json")
+    with open(paths["comparisons"], "w") as f:
         json.dump(_comparisons(finals, metrics), f, indent=1)
-    paths["comparisons"] = os.path.join(folder, "comparisons.json")
     return paths
 
 
@@ -266,7 +272,7 @@ def _comparison_lines(finals: dict[tuple[str, str], list[dict[str, Any]]], metri
         "|---|---|---|---|---|",
     ]
     for c in comparisons:
-        lines.append(f"| {c['env']} | {c['method']} | {c['against']} | final {c['metric']} | {format_comparison(c)} |")
+        lines.append(f"| {c['env']} | {c['method']} | {c['against']} | {_final_label(c['metric'])} | {format_comparison(c)} |")
     return lines
 
 
