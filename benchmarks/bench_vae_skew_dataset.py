@@ -45,8 +45,15 @@ from _report import add_output_args, command_line, emit
 OPEN_ANGLE = 0.05  # rad: a frame shows an open door above this
 
 
-def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> dict[str, np.ndarray]:
-    """Random-policy frames (imbalanced) and uniform goal images (train, test), with door angles."""
+def datasets(
+    n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0, open_fraction: float | None = None
+) -> dict[str, np.ndarray]:
+    """Random-policy frames (imbalanced) and uniform goal images (train, test), with door angles.
+
+    ``open_fraction``: keep every closed-door frame of the ``n_imbalanced`` rendered and only as many
+    open-door frames (angle > OPEN_ANGLE, the first ones) as make that fraction of the dataset,
+    for a dataset as imbalanced as the paper's ("most images closed"); None keeps them all.
+    """
     import gymnasium as gym
     from bench_vae_latents import door_frames
 
@@ -54,6 +61,16 @@ def datasets(n_imbalanced: int, n_uniform: int, n_test: int, seed: int = 0) -> d
     from sb3_skewfit.envs.goal_sets import generate_goal_set
 
     frames, states = door_frames(n_imbalanced, seed)
+    if open_fraction is not None:
+        is_open = states[:, 3] > OPEN_ANGLE
+        n_open = round(float(open_fraction) * int((~is_open).sum()) / (1.0 - open_fraction))
+        if n_open > is_open.sum():
+            raise ValueError(
+                f"--open-fraction {open_fraction:g} needs {n_open} open-door frames, "
+                f"{int(is_open.sum())} were rendered: raise --imbalanced"
+            )
+        keep = np.flatnonzero(~is_open | (np.cumsum(is_open) <= n_open))
+        frames, states = frames[keep], states[keep]
     env = gym.make("SkewFit/VisualDoor-v0")
     train = generate_goal_set(env, n_uniform, seed=seed + 1000)
     test = generate_goal_set(env, n_test, seed=seed + 2000)
@@ -205,15 +222,16 @@ def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) 
 
 
 def table1(args) -> list[str]:
-    data = datasets(args.imbalanced, args.uniform, args.test, seed=0)
-    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_table1.json")
+    data = datasets(args.imbalanced, args.uniform, args.test, seed=0, open_fraction=args.open_fraction)
+    suffix = "" if args.open_fraction is None else f"_open{args.open_fraction:g}"
+    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", f"vae_skew_table1{suffix}.json")
     kept = []  # runs of other methods from an earlier invocation with the same settings
     if os.path.isfile(json_path):
         with open(json_path) as f:
             earlier = json.load(f)
         same = all(
             earlier["args"].get(k) == getattr(args, k)
-            for k in ("batches", "alpha", "refresh_every", "imbalanced", "uniform", "test", "eval_samples")
+            for k in ("batches", "alpha", "refresh_every", "imbalanced", "uniform", "test", "eval_samples", "open_fraction")
         )
         kept = [r for r in earlier["results"] if same and r["key"] not in args.methods and r["seed"] in args.seeds]
     runs = [(k, s) for s in args.seeds for k in args.methods]
@@ -402,6 +420,9 @@ def main(argv: list[str] | None = None) -> None:
     t1.add_argument("--alpha", type=float, default=-0.5, help="Skew-Fit's alpha (not given for Table 1; Table 3's door value)")
     t1.add_argument("--refresh-every", type=int, default=250)
     t1.add_argument("--imbalanced", type=int, default=3000)
+    t1.add_argument(
+        "--open-fraction", type=float, default=None, help="drop open-door frames until this fraction is open (paper: a few %%)"
+    )
     t1.add_argument("--uniform", type=int, default=3000)
     t1.add_argument("--test", type=int, default=1000)
     t1.add_argument("--eval-samples", type=int, default=100)
