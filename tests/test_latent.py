@@ -550,8 +550,20 @@ def test_visual_configs_follow_tables_2_and_3(algo):
             assert (entry["batch_size"], entry["gradient_steps"], entry["buffer_size"]) == (1024, 2, 100_000)
             assert kwargs["n_importance_samples"] == 10 and entry["learning_starts"] == 10_000
             assert (vae["schedule"], vae["batch_size"], vae["start_step"]) == (table["schedule"], 64, 10_000)
-    # The three above are all the visual entries: no smaller profile that was not shown to learn.
-    assert {key.partition("#")[2] for key in entries if key.startswith("SkewFit/Visual")} == {"", "rig", "hazan"}
+    # The three above and their fitted-prior twins are all the visual entries: no smaller profile.
+    fitted = {"rig-fitted": "#rig", "fitted": ""}
+    variants = {key.partition("#")[2] for key in entries if key.startswith("SkewFit/Visual")}
+    assert variants - set(fitted) == {"", "rig", "hazan"}
+    for key, entry in entries.items():
+        env_id, _, variant = key.partition("#")
+        if env_id.startswith("SkewFit/Visual") and variant in fitted:
+            # Alg. 2 l. 3's prior fitted to the encodings, and nothing else changed.
+            base = entries[env_id + fitted[variant]]
+            kwargs = dict(entry["replay_buffer_kwargs"])
+            assert kwargs.pop("prior_goal_distribution") == "fitted" and kwargs == base["replay_buffer_kwargs"]
+            assert {k: v for k, v in entry.items() if k != "replay_buffer_kwargs"} == {
+                k: v for k, v in base.items() if k != "replay_buffer_kwargs"
+            }
 
 
 def test_cli_pixel_entry_produces_model_vae_and_eval_metrics(tmp_path):

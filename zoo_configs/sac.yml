@@ -140,6 +140,12 @@ SkewFit/VisualDoor-v0#rig: &visual_door_rig
         <<: *door_wrapper
         source: prior              # Alg. 2 l. 5: z_g ~ p(z)
 
+# RIG with Alg. 2 l. 3's prior: a Gaussian fitted to the stored states' encodings (refreshed with
+# the VAE) instead of N(0, I), for the exploration goals (l. 5) and the relabelling goals (l. 14).
+SkewFit/VisualDoor-v0#rig-fitted:
+  <<: *visual_door_rig
+  replay_buffer_kwargs: {<<: *visual_door_rig_buffer, prior_goal_distribution: fitted}
+
 # RIG + Hazan et al. (C.3): r = r_Skew-Fit + lambda * (-log q(s')). C.3: on the door every lambda in
 # [100, 10, 1, 0.1, 0.01, 0.001] performed poorly; not in the paper: 0.1 taken (the pusher's best).
 SkewFit/VisualDoor-v0#hazan:
@@ -165,6 +171,15 @@ SkewFit/VisualPusher-v0: &visual_pusher
 SkewFit/VisualPusher-v0#rig: &visual_pusher_rig
   <<: *visual_pusher
   replay_buffer_kwargs: &visual_pusher_rig_buffer {<<: *visual_pusher_buffer, alpha: 0.0}
+
+# The pusher's Skew-Fit and RIG entries draw goals from q_phi^G: here with Alg. 2 l. 3's fitted prior.
+SkewFit/VisualPusher-v0#fitted:
+  <<: *visual_pusher
+  replay_buffer_kwargs: {<<: *visual_pusher_buffer, prior_goal_distribution: fitted}
+
+SkewFit/VisualPusher-v0#rig-fitted:
+  <<: *visual_pusher_rig
+  replay_buffer_kwargs: {<<: *visual_pusher_rig_buffer, prior_goal_distribution: fitted}
 
 # RIG + Hazan et al. (C.3): lambda = 0.1, the best of [1, 0.1, 0.01, 0.001, 0.0001] on pushing.
 SkewFit/VisualPusher-v0#hazan:
