@@ -210,13 +210,34 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
             if m.startswith(("success", "final_")) and isinstance(r["final"][m], (int, float))
         }
     )
+    if any(finals.values()):
+        lines += _table_lines(sweep, finals, metrics, _curves(rows, "success_rate"), last_n)
+    else:
+        lines.append(f"No run of seeds {', '.join(map(str, sweep.seeds))} has finished yet.")
+    lines += _comparison_lines(finals, metrics)
+    with open(paths["table"], "w") as f:
+        f.write("\n".join(lines) + "\n")
+    paths["comparisons"] = os.path.join(folder, os.path.splitext(table)[0] + "_comparisons.json")
+    with open(paths["comparisons"], "w") as f:
+        json.dump(_comparisons(finals, metrics), f, indent=1)
+    return paths
+
+
+def _table_lines(
+    sweep: Sweep,
+    finals: dict[tuple[str, str], list[dict[str, Any]]],
+    metrics: list[str],
+    curves: dict[tuple[str, str, int], tuple[list[int], list[float]]],
+    last_n: int,
+) -> list[str]:
+    """The table of final metrics: a row per (env, method), the per-seed successes."""
+    lines = []
     lines.append(
         "| env | method | alpha | runs done | "
         + " | ".join(_final_label(m) for m in metrics)
         + f" | success, last {last_n} | per seed (final success) |"
     )
     lines.append("|---|---|---|---|" + "---|" * len(metrics) + "---|---|")
-    curves = _curves(rows, "success_rate")
     for (env, label), results in finals.items():
         cells = []
         for m in metrics:
@@ -237,13 +258,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
             f"| {env} | {label} | {', '.join(f'{a:g}' for a in alphas) or '-'} | {len(results)} of "
             f"{len(sweep.seeds)} | " + " | ".join(cells) + f" | {last_cell} | {per_seed} |"
         )
-    lines += _comparison_lines(finals, metrics)
-    with open(paths["table"], "w") as f:
-        f.write("\n".join(lines) + "\n")
-    paths["comparisons"] = os.path.join(folder, os.path.splitext(table)[0] + "_comparisons.json")
-    with open(paths["comparisons"], "w") as f:
-        json.dump(_comparisons(finals, metrics), f, indent=1)
-    return paths
+    return lines
 
 
 def _comparisons(finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str]) -> list[dict[str, Any]]:
