@@ -46,7 +46,7 @@ def run_files(run_dir: str) -> tuple[str, str, str, str, bool]:
     read from the rl_zoo3 files of its newest experiment folder (``args.yml``, ``config.yml``)."""
     import yaml
 
-    from sb3_skewfit.sweep.runs import experiment_folders, newest_checkpoint, read_result
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders, newest_checkpoint, read_result
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
 
     def saved(folder: str, name: str) -> dict:

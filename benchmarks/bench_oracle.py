@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, field
 
 from sb3_skewfit.oracle import OracleConfig, run_oracle, write_results
-from sb3_skewfit.plotting import plot_results
+from sb3_skewfit.zoo.plotting import plot_results
 
 
 @dataclass

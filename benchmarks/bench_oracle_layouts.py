@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from sb3_skewfit.oracle import OracleConfig, run_oracle
-from sb3_skewfit.sweep import RunLock
+from sb3_skewfit.zoo.sweep import RunLock
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from _report import add_output_args, command_line, emit

@@ -34,7 +34,7 @@ def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float, str]:
     """(achieved goals, log q, the run's alpha, its env id) of the states of a run's final buffer that have a log q."""
     from stable_baselines3.common.save_util import load_from_pkl
 
-    from sb3_skewfit.sweep.runs import experiment_folders, read_result
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders, read_result
 
     result = read_result(run_dir)
     if result is None:

@@ -196,7 +196,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.episodes < 1:
         raise SystemExit(f"--episodes must be >= 1, got {args.episodes}")
 
-    from sb3_skewfit.sweep.runs import experiment_folders, read_result
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders, read_result
 
     rows = []
     for run_id in args.runs:

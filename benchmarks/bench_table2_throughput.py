@@ -46,7 +46,7 @@ def zoo_entry() -> dict[str, Any]:
     """The bundled ``SkewFit/VisualDoor-v0`` entry of zoo_configs/sac.yml, YAML merge keys resolved."""
     import yaml
 
-    from sb3_skewfit.zoo_config import config_dir
+    from sb3_skewfit.zoo.config import config_dir
 
     with open(os.path.join(config_dir(), "sac.yml")) as f:
         return yaml.safe_load(f)[ENV_ID]

@@ -81,7 +81,7 @@ def main() -> None:
     with ThreadPoolExecutor(args.jobs) as pool:
         list(pool.map(lambda vs: train(args, *vs), runs))
     metric = METRIC[args.env]
-    from sb3_skewfit.plotting import find_runs, load_curve
+    from sb3_skewfit.zoo.plotting import find_runs, load_curve
 
     table = {}
     for v in args.variants:

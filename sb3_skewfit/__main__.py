@@ -1,5 +1,5 @@
 """``python -m sb3_skewfit COMMAND ...``: the same as the ``sb3_skewfit`` console script."""
 
-from sb3_skewfit.cli import main
+from sb3_skewfit.zoo.cli import main
 
 main()

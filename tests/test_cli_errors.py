@@ -10,7 +10,7 @@ import pytest
 from cli_helpers import run_cli
 from test_cli import FAST
 
-from sb3_skewfit.checkpoints import complete_sets, final_save
+from sb3_skewfit.callbacks.checkpoint_sets import complete_sets, final_save
 
 # (arguments, part of the message). "{tmp}" is the test's folder, "{run}" a trained run folder.
 CASES = [

@@ -15,7 +15,7 @@ from sb3_skewfit.envs.goal_sets import GoalSet, cache_dir, generate_goal_set, go
 from sb3_skewfit.envs.image_goal import ImageGoalWrapper, get_image_goal_wrapper
 from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
 from sb3_skewfit.envs.tabletop import PusherEnv
-from sb3_skewfit.rendering import OffscreenRenderer, RenderingBackendError, check_gl_backend, make_camera
+from sb3_skewfit.envs.rendering import OffscreenRenderer, RenderingBackendError, check_gl_backend, make_camera
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
 FETCH_IDS = [

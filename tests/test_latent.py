@@ -524,7 +524,7 @@ TABLE_3 = {  # path length is the registration's; latent size, beta, alpha, sche
 def test_visual_configs_follow_tables_2_and_3(algo):
     import yaml
 
-    from sb3_skewfit.zoo_config import config_dir
+    from sb3_skewfit.zoo.config import config_dir
 
     with open(os.path.join(config_dir(), f"{algo}.yml")) as f:
         entries = yaml.safe_load(f)

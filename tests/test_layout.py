@@ -1,4 +1,5 @@
-"""The package's layout: no import cycles, no module over 500 lines (tools/import_graph.py)."""
+"""The package's layout: no import cycles, no module over 500 lines, the library importing nothing
+from the application (tools/import_graph.py)."""
 
 import importlib.util
 import sys
@@ -40,3 +41,22 @@ def test_the_package_has_no_import_cycle():
 
 def test_no_module_is_over_500_lines():
     assert _import_graph_tool().long_modules(500) == {}
+
+
+def test_the_tool_finds_a_library_module_importing_the_application(tmp_path):
+    tool = _import_graph_tool()
+    package = tmp_path / tool.PACKAGE
+    (package / "zoo").mkdir(parents=True)
+    for name in ("__init__.py", "zoo/__init__.py", "zoo/cli.py"):
+        (package / name).write_text("")
+    (package / "zoo" / "run.py").write_text("from sb3_skewfit import skew\n")
+    (package / "skew.py").write_text("def f():\n    from sb3_skewfit.zoo.cli import main\n")
+    (package / "cli.py").write_text("from sb3_skewfit.zoo.cli import main\n")  # an entry point
+    assert tool.application_imports(tool.import_graph(tmp_path)) == {"sb3_skewfit.skew": ["sb3_skewfit.zoo.cli"]}
+
+
+def test_the_library_imports_nothing_from_the_application():
+    tool = _import_graph_tool()
+    graph = tool.import_graph()
+    assert any(m.startswith(tool.APPLICATION + ".") for m in graph)
+    assert tool.application_imports(graph) == {}

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from sb3_skewfit import cli
-from sb3_skewfit.oracle import OracleConfig, main, parse_args, run_alphas, run_oracle
+from sb3_skewfit.oracle import OracleConfig, run_alphas, run_oracle
+from sb3_skewfit.zoo.oracle_command import main, parse_args
 from sb3_skewfit.skew import truncate_weights
 
 # The smallest budget found to separate alpha = -1 from alpha = 0 with the default uniform_fraction

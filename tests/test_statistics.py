@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
-from sb3_skewfit.sweep import Sweep, report
+from sb3_skewfit.zoo.sweep import Sweep, report
 
 
 def test_seed_summary_is_the_sample_std_and_the_t_interval():

@@ -12,8 +12,8 @@ import pytest
 import yaml
 from cli_helpers import CLI, run_cli
 
-from sb3_skewfit.sweep import LOCK_STALE_S, RunLock, Sweep, SweepError, newest_checkpoint, report
-from sb3_skewfit.sweep.runs import _lock_is_stale
+from sb3_skewfit.zoo.sweep import LOCK_STALE_S, RunLock, Sweep, SweepError, newest_checkpoint, report
+from sb3_skewfit.zoo.sweep.runs import _lock_is_stale
 
 # A tiny network and VAE schedule: a 600-step run takes seconds.
 TINY_PARAMS = [
@@ -272,7 +272,7 @@ def test_ray_sweep_finishes_after_its_worker_node_is_killed(tmp_path):
 
 
 def test_bundled_sweeps_name_existing_configs():
-    from sb3_skewfit.zoo_config import config_dir, load_config, variant_key
+    from sb3_skewfit.zoo.config import config_dir, load_config, variant_key
 
     folder = os.path.join(os.path.dirname(__file__), "..", "sweeps")
     files = sorted(f for f in os.listdir(folder) if f.endswith(".yml"))

@@ -8,7 +8,7 @@ import pytest
 from cli_helpers import run_cli as _run_cli
 from cli_helpers import tiny_pixel_args
 
-from sb3_skewfit.video import FrameWriter, side_by_side
+from sb3_skewfit.zoo.video import FrameWriter, side_by_side
 
 cv2 = pytest.importorskip("cv2")
 

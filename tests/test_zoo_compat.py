@@ -1,4 +1,4 @@
-"""One test per reach into rl_zoo3 (sb3_skewfit._zoo_compat), each failing if the installed rl_zoo3
+"""One test per reach into rl_zoo3 (sb3_skewfit.zoo._zoo_compat), each failing if the installed rl_zoo3
 stops behaving the way that reach relies on; and the resolved configs plain rl_zoo3 trains from."""
 
 import os
@@ -10,8 +10,8 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from sb3_skewfit import _zoo_compat
-from sb3_skewfit.zoo_config import CLIError, config_dir, load_config, resolve_entry, split_dotted_params
+from sb3_skewfit.zoo import _zoo_compat
+from sb3_skewfit.zoo.config import CLIError, config_dir, load_config, resolve_entry, split_dotted_params
 
 
 def test_params_values_can_name_the_package():
@@ -265,3 +265,29 @@ def test_final_save_writes_are_the_files_rl_zoo3_saves(tmp_path):
     assert [key for key, _, _ in ours] == ["replay_buffer", "vecnormalize", "model"]
     manager.save_replay_buffer = manager.normalize = False
     assert [key for key, _, _ in _zoo_compat.final_save_writes(manager, Model())] == ["model"]
+
+
+def test_rl_zoo3_creates_the_callbacks_that_create_zoo_callbacks_follows():
+    """What create_zoo_callbacks relies on: create_callbacks builds these four callbacks and no
+    other, with the arguments it passes on."""
+    import inspect
+    import re
+
+    from rl_zoo3.exp_manager import ExperimentManager
+
+    source = inspect.getsource(ExperimentManager.create_callbacks)
+    assert sorted(set(re.findall(r"(\w+Callback)\(", source))) == [
+        "CheckpointCallback",
+        "EvalCallback",
+        "ProgressBarCallback",
+        "SaveVecNormalizeCallback",
+    ]
+    for text in (
+        "self.save_freq = max(self.save_freq // self.n_envs, 1)",
+        "self.eval_freq = max(self.eval_freq // self.n_envs, 1)",
+        "self.eval_freq > 0 and not self.optimize_hyperparameters",
+        'name_prefix="rl_model"',
+        "self.create_envs(self.n_eval_envs, eval_env=True)",
+        "deterministic=self.deterministic_eval",
+    ):
+        assert text in source, text

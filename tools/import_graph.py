@@ -1,10 +1,16 @@
-"""The import graph of the ``sb3_skewfit`` package: its cycles and its longest modules.
+"""The import graph of the ``sb3_skewfit`` package: its cycles, its longest modules, and the
+library's imports of the application.
+
+The application is ``sb3_skewfit.zoo`` (the command line over rl_zoo3); the rest of the package is
+the library, which imports nothing from it, except the entry points kept at their old paths
+(:data:`ENTRY_POINTS`: ``python -m sb3_skewfit`` and ``python -m sb3_skewfit.cli``).
 
 Every ``import`` and ``from ... import`` between the package's own modules counts, including those
 inside functions (a function-level import hides a cycle from the interpreter, not from the reader).
 Imports under ``if TYPE_CHECKING:`` are left out: they never run.
 
-Usage: python tools/import_graph.py [--max-lines 500]    (exit status 1 on a cycle or a long module)
+Usage: python tools/import_graph.py [--max-lines 500]
+(exit status 1 on a cycle, a long module or a library module importing the application)
 """
 
 from __future__ import annotations
@@ -16,6 +22,9 @@ from pathlib import Path
 
 PACKAGE = "sb3_skewfit"
 ROOT = Path(__file__).resolve().parent.parent
+APPLICATION = f"{PACKAGE}.zoo"
+#: Library-side modules that only start the application's command line.
+ENTRY_POINTS = (f"{PACKAGE}.__main__", f"{PACKAGE}.cli")
 
 
 def module_files(root: Path = ROOT) -> dict[str, Path]:
@@ -119,6 +128,19 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return sorted(found)
 
 
+def application_imports(graph: dict[str, set[str]]) -> dict[str, list[str]]:
+    """Library module -> the application modules it imports (:data:`APPLICATION`), for those that do."""
+
+    def in_application(name: str) -> bool:
+        return name == APPLICATION or name.startswith(APPLICATION + ".")
+
+    return {
+        module: sorted(t for t in targets if in_application(t))
+        for module, targets in sorted(graph.items())
+        if not in_application(module) and module not in ENTRY_POINTS and any(in_application(t) for t in targets)
+    }
+
+
 def long_modules(max_lines: int, root: Path = ROOT) -> dict[str, int]:
     """Modules with more than ``max_lines`` lines."""
     lengths = {m: len(p.read_text().splitlines()) for m, p in module_files(root).items()}
@@ -132,12 +154,18 @@ def main(argv: list[str] | None = None) -> int:
     graph = import_graph()
     found = cycles(graph)
     long = long_modules(args.max_lines)
-    print(f"{len(graph)} modules, {sum(map(len, graph.values()))} imports, {len(found)} cycle(s)")
+    upward = application_imports(graph)
+    print(
+        f"{len(graph)} modules, {sum(map(len, graph.values()))} imports, {len(found)} cycle(s), "
+        f"{len(upward)} library module(s) importing {APPLICATION}"
+    )
     for component in found:
         print("cycle: " + " <-> ".join(component))
     for module, n in long.items():
         print(f"over {args.max_lines} lines: {module} ({n})")
-    return 1 if found or long else 0
+    for module, targets in upward.items():
+        print(f"library imports the application: {module} -> {', '.join(targets)}")
+    return 1 if found or long or upward else 0
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
-from sb3_skewfit.rendering import CameraSpec
+from sb3_skewfit.envs.rendering import CameraSpec
 
 
 class _FetchEnv(Protocol):

@@ -25,7 +25,7 @@ from gymnasium import spaces
 from sb3_skewfit.envs.fetch import FETCH_CAMERAS, FetchGoalAdapter, FetchReachGoalAdapter
 from sb3_skewfit.envs.goal_sets import GoalSet, goal_set_for
 from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
-from sb3_skewfit.rendering import CameraSpec, OffscreenRenderer, make_camera
+from sb3_skewfit.envs.rendering import CameraSpec, OffscreenRenderer, make_camera
 
 
 # ---------------------------------------------------------------------------------------------
@@ -39,7 +39,7 @@ class GoalAdapter(Protocol):
     vector the environment puts in ``desired_goal``.
     """
 
-    #: camera used when the wrapper is given none (see :func:`sb3_skewfit.rendering.make_camera`)
+    #: camera used when the wrapper is given none (see :func:`sb3_skewfit.envs.rendering.make_camera`)
     default_camera: CameraSpec
 
     def write_goal(self, model: mujoco.MjModel, data: mujoco.MjData, goal_state: np.ndarray) -> None:

@@ -74,7 +74,7 @@ def plot(logdirs: list[str], metric: str, output: str, labels: list[str] | None 
 
 
 def main(argv: list[str] | None = None) -> None:
-    from sb3_skewfit.zoo_config import plain_text
+    from sb3_skewfit.zoo.config import plain_text
 
     parser = argparse.ArgumentParser(
         prog="sb3_skewfit plot", description=plain_text(__doc__), formatter_class=argparse.RawDescriptionHelpFormatter

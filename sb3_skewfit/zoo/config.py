@@ -27,12 +27,13 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def config_dir() -> str:
-    """The folder of the bundled zoo configs: inside the installed package, or the source tree's
-    top-level ``zoo_configs/`` when the package is imported from a checkout."""
-    try:
-        return str(resources.files("sb3_skewfit.zoo_configs"))
-    except ModuleNotFoundError:
-        return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "zoo_configs")
+    """The folder of the bundled zoo configs: the source tree's top-level ``zoo_configs/`` when the
+    package is imported from a checkout, else the one inside the installed package."""
+    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))  # sb3_skewfit/
+    checkout = os.path.join(os.path.dirname(package), "zoo_configs")
+    if os.path.isfile(os.path.join(checkout, "sac.yml")):
+        return checkout
+    return str(resources.files("sb3_skewfit.zoo_configs"))
 
 
 def default_config(algo: str) -> str:
@@ -148,8 +149,9 @@ def load_config(path: str, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
     """The entries of a zoo config file.
 
     A file may build on another: ``_inherit: sac.yml`` (a path relative to the file) takes every
-    entry of that file, ``_overrides: {key: value, ...}`` is merged into each inherited entry, and
-    the file's own entries are added or replace inherited ones.
+    entry of that file, ``_drop: [key, ...]`` removes keys from each inherited entry (another
+    algorithm's own settings), ``_overrides: {key: value, ...}`` is merged into each, and the file's
+    own entries are added or replace inherited ones.
     """
     import yaml
 
@@ -167,10 +169,13 @@ def load_config(path: str, _seen: tuple[str, ...] = ()) -> dict[str, Any]:
     overrides = entries.pop("_overrides", None) or {}
     if not isinstance(overrides, dict):
         raise CLIError(f"_overrides in {path} must be a mapping, got {overrides!r}")
+    drop = entries.pop("_drop", None) or []
+    if not isinstance(drop, list) or not all(isinstance(key, str) for key in drop):
+        raise CLIError(f"_drop in {path} must be a list of keys, got {drop!r}")
     if base is None:
         return entries
     inherited = load_config(os.path.join(os.path.dirname(path), str(base)), (*_seen, path))
-    merged = {key: {**entry, **overrides} for key, entry in inherited.items()}
+    merged = {key: {**{k: v for k, v in entry.items() if k not in drop}, **overrides} for key, entry in inherited.items()}
     merged.update(entries)
     return merged
 

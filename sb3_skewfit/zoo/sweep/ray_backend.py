@@ -1,7 +1,7 @@
-"""Sweeps on a Ray cluster: each run of :mod:`sb3_skewfit.sweep` is a Ray task.
+"""Sweeps on a Ray cluster: each run of :mod:`sb3_skewfit.zoo.sweep` is a Ray task.
 
 ``sb3_skewfit sweep SWEEP.yml --ray-address auto|HOST:PORT`` (``pip install sb3_skewfit[ray]``).
-A task asks for 1 CPU (and ``gpus_per_run`` GPUs) and runs :func:`sb3_skewfit.sweep.runs.execute_run`
+A task asks for 1 CPU (and ``gpus_per_run`` GPUs) and runs :func:`sb3_skewfit.zoo.sweep.runs.execute_run`
 on whichever node Ray picks, so a run behaves exactly as in a local sweep: it resumes from the
 newest checkpoint set in its folder and writes ``result.json`` when done.
 
@@ -11,7 +11,7 @@ newest checkpoint set in its folder and writes ``result.json`` when done.
   copy is not visible there, so the report works without shared storage (a run retried on another
   node then starts again from its beginning).
 - Failures: a task whose node dies is retried by Ray (``max_retries``). A retried run waits for the
-  dead holder's lock to go stale (:data:`sb3_skewfit.sweep.runs.LOCK_STALE_S`) and takes it over.
+  dead holder's lock to go stale (:data:`sb3_skewfit.zoo.sweep.runs.LOCK_STALE_S`) and takes it over.
 
 Ray is imported only here, so the package imports and runs local sweeps without it.
 """
@@ -22,8 +22,8 @@ import os
 from typing import Any
 from collections.abc import Callable
 
-from sb3_skewfit.sweep.runs import RESULT_NAME, _describe, _summary, _write_json_atomic, execute_run
-from sb3_skewfit.sweep.spec import Sweep, SweepError
+from sb3_skewfit.zoo.sweep.runs import RESULT_NAME, _describe, _summary, _write_json_atomic, execute_run
+from sb3_skewfit.zoo.sweep.spec import Sweep, SweepError
 
 #: Retries of a task after its worker or node died (Ray's ``max_retries``; application errors are not retried).
 MAX_RETRIES = 5

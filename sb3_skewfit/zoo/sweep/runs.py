@@ -16,8 +16,9 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from typing import Any
 
-from sb3_skewfit.checkpoints import atomic_write, resolve_resume
-from sb3_skewfit.sweep.spec import RunSpec, Sweep
+from sb3_skewfit.callbacks.checkpoint_sets import atomic_write
+from sb3_skewfit.zoo.resume import resolve_resume
+from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep
 
 LOCK_NAME = ".lock"
 RESULT_NAME = "result.json"

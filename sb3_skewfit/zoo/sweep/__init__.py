@@ -11,13 +11,13 @@ A sweep is the product ``algos x envs x variants x overrides x seeds``; each poi
 
 Running the same command again after a crash, a reboot or a stopped machine finishes the sweep
 without redoing work: a run that was interrupted resumes from the newest complete checkpoint set
-of its folder (``--save-freq`` sets, see :mod:`sb3_skewfit.checkpoints`), with the remaining steps.
+of its folder (``--save-freq`` sets, see :mod:`sb3_skewfit.callbacks.checkpoint_sets`), with the remaining steps.
 Each run is held by a lock file that its holder refreshes; two sweeps over the same folder share
 the work, and a lock whose holder died (its process is gone, or on another host it has not been
 refreshed for :data:`LOCK_STALE_S` seconds) is taken over.
 
 Runs execute in a local process pool sized to the cores by default, or as Ray tasks (1 CPU each)
-with ``--ray-address`` (:mod:`sb3_skewfit.sweep.ray_backend`, the optional ``ray`` extra). ``--report``
+with ``--ray-address`` (:mod:`sb3_skewfit.zoo.sweep.ray_backend`, the optional ``ray`` extra). ``--report``
 aggregates finished and partial runs: every evaluation as CSV and JSON, learning curves (mean and
 spread over seeds, one panel per env) as PNG, and a markdown table of final metrics.
 
@@ -44,8 +44,8 @@ import argparse
 import os
 import sys
 
-from sb3_skewfit.sweep.report import report
-from sb3_skewfit.sweep.runs import (
+from sb3_skewfit.zoo.sweep.report import report
+from sb3_skewfit.zoo.sweep.runs import (
     LOCK_STALE_S,
     RESULT_NAME,
     RunLock,
@@ -55,8 +55,8 @@ from sb3_skewfit.sweep.runs import (
     result_steps,
     run_local,
 )
-from sb3_skewfit.sweep.spec import RunSpec, Sweep, SweepError
-from sb3_skewfit.zoo_config import plain_text
+from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep, SweepError
+from sb3_skewfit.zoo.config import plain_text
 
 __all__ = [
     "LOCK_STALE_S",
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"{spec.run_id}: {state}")
         return
     if args.ray_address:
-        from sb3_skewfit.sweep.ray_backend import run_ray
+        from sb3_skewfit.zoo.sweep.ray_backend import run_ray
 
         counts = run_ray(sweep, args.ray_address)
     else:

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
-from sb3_skewfit.sweep.runs import (
+from sb3_skewfit.zoo.sweep.runs import (
     ATTEMPTS_NAME,
     RESULT_NAME,
     config_alpha,
@@ -21,7 +21,7 @@ from sb3_skewfit.sweep.runs import (
     result_steps,
     run_evaluations,
 )
-from sb3_skewfit.sweep.spec import Sweep
+from sb3_skewfit.zoo.sweep.spec import Sweep
 
 
 # ------------------------------------------------------------------------------------ report

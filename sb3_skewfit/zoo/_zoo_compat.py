@@ -1,8 +1,8 @@
 """Where ``sb3_skewfit`` reaches into rl_zoo3 beyond its documented use.
 
 rl_zoo3 is used as a command line (``train``, ``enjoy``) with ordinary configs (see
-:mod:`sb3_skewfit.zoo_config`) and extended by subclassing its ``ExperimentManager``
-(:mod:`sb3_skewfit.exp_manager`). What is left is here, one function per reach: each relies on a
+:mod:`sb3_skewfit.zoo.config`) and extended by subclassing its ``ExperimentManager``
+(:mod:`sb3_skewfit.zoo.exp_manager`). What is left is here, one function per reach: each relies on a
 detail of rl_zoo3's code, named in its docstring, and ``tests/test_zoo_compat.py`` checks each
 detail against the installed rl_zoo3, so that a release that changes one fails a test instead of
 a training run. setup.cfg bounds rl_zoo3 to the versions checked.
@@ -28,11 +28,13 @@ def name_package_in_params() -> None:
     rl_zoo3.utils.sb3_skewfit = sb3_skewfit  # type: ignore[attr-defined]
 
 
-def run_train(manager_class: type, argv: list[str]) -> None:
-    """``rl_zoo3.train.train()`` on ``argv`` with ``manager_class`` as its ExperimentManager.
+def run_train(manager_class: Callable[..., Any], argv: list[str]) -> None:
+    """``rl_zoo3.train.train()`` on ``argv`` with ``manager_class`` as its ExperimentManager (a
+    subclass, or a :func:`functools.partial` of one binding its own options).
 
     ``train()`` takes no arguments: it parses ``sys.argv`` and builds the ``ExperimentManager``
-    that its module imported. Both are set for the call and restored after it.
+    that its module imported, with ``ExperimentManager``'s arguments. Both are set for the call and
+    restored after it.
     """
     import rl_zoo3.train
 
@@ -77,7 +79,7 @@ def claim_run_folder(manager: Any) -> None:
 
 def final_save_writes(manager: Any, model: Any) -> list[tuple[str, str, Callable[[str], Any]]]:
     """The files ``ExperimentManager.save_trained_model`` writes, as ``(key, path, write)`` for
-    :func:`sb3_skewfit.checkpoints.write_set`, the model last.
+    :func:`sb3_skewfit.callbacks.checkpoint_sets.write_set`, the model last.
 
     rl_zoo3 writes ``<save_path>/<env_name>.zip`` (``model.save``), with ``save_replay_buffer``
     ``<save_path>/replay_buffer.pkl`` (``model.save_replay_buffer``) and with ``normalize``
@@ -92,6 +94,45 @@ def final_save_writes(manager: Any, model: Any) -> list[tuple[str, str, Callable
         writes.append(("vecnormalize", os.path.join(manager.params_path, "vecnormalize.pkl"), vec_normalize.save))
     writes.append(("model", os.path.join(manager.save_path, f"{manager.env_name}.zip"), model.save))
     return writes
+
+
+def create_zoo_callbacks(manager: Any, checkpoint_callback: Callable[..., Any], eval_callback: Callable[..., Any]) -> None:
+    """``ExperimentManager.create_callbacks`` with ``checkpoint_callback`` and ``eval_callback``
+    built where it builds SB3's ``CheckpointCallback`` and ``EvalCallback``, with the same arguments.
+
+    rl_zoo3 appends to ``manager.callbacks`` (the config's callbacks) a ``ProgressBarCallback``
+    (``show_progress``), a ``CheckpointCallback`` every ``save_freq // n_envs`` steps and an
+    ``EvalCallback`` every ``eval_freq // n_envs`` steps on ``create_envs(n_eval_envs,
+    eval_env=True)``, saving VecNormalize with each new best (``SaveVecNormalizeCallback``); it has
+    no hook for the two classes, so the method is followed here.
+    """
+    from rl_zoo3.callbacks import SaveVecNormalizeCallback
+    from stable_baselines3.common.callbacks import ProgressBarCallback
+
+    if manager.show_progress:
+        manager.callbacks.append(ProgressBarCallback())
+    if manager.save_freq > 0:
+        # Account for the number of parallel environments
+        manager.save_freq = max(manager.save_freq // manager.n_envs, 1)
+        manager.callbacks.append(
+            checkpoint_callback(save_freq=manager.save_freq, save_path=manager.save_path, name_prefix="rl_model", verbose=1)
+        )
+    if manager.eval_freq > 0 and not manager.optimize_hyperparameters:
+        manager.eval_freq = max(manager.eval_freq // manager.n_envs, 1)
+        if manager.verbose > 0:
+            print("Creating test environment")
+        save_vec_normalize = SaveVecNormalizeCallback(save_freq=1, save_path=manager.params_path)
+        manager.callbacks.append(
+            eval_callback(
+                manager.create_envs(manager.n_eval_envs, eval_env=True),
+                callback_on_new_best=save_vec_normalize,
+                best_model_save_path=manager.save_path,
+                n_eval_episodes=manager.n_eval_episodes,
+                log_path=manager.save_path,
+                eval_freq=manager.eval_freq,
+                deterministic=manager.deterministic_eval,
+            )
+        )
 
 
 @contextmanager
