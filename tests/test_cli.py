@@ -7,7 +7,7 @@ import yaml
 from cli_helpers import run_cli as run
 
 from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
-from sb3_skewfit.zoo_config import CLIError, config_dir, load_config
+from sb3_skewfit.zoo.config import CLIError, config_dir, load_config
 
 # A tiny network and VAE schedule so a CLI run takes seconds (the bundled values are the paper's).
 TINY_SAC = ["-params", "policy_kwargs:dict(net_arch=[32,32])", "learning_starts:100", "batch_size:64"]
@@ -24,9 +24,19 @@ def test_config_inheritance(tmp_path):
     assert set(tqc) == set(sac)  # every entry and variant
     for key, entry in sac.items():
         assert tqc[key] == {**entry, "top_quantiles_to_drop_per_net": 2}
+    td3 = load_config(os.path.join(config_dir(), "td3.yml"))
+    assert set(td3) == set(sac)
+    for key, entry in sac.items():  # SAC's entropy target dropped, TD3's action noise added
+        plain = {k: v for k, v in entry.items() if k != "target_entropy"}
+        assert td3[key] == {**plain, "noise_type": "normal", "noise_std": 0.1}
     (tmp_path / "base.yml").write_text("A: {x: 1, y: 2}\nB: {x: 3}\n")
     (tmp_path / "child.yml").write_text("_inherit: base.yml\n_overrides: {y: 5}\nB: {x: 4}\nC: {z: 0}\n")
     assert load_config(str(tmp_path / "child.yml")) == {"A": {"x": 1, "y": 5}, "B": {"x": 4}, "C": {"z": 0}}
+    (tmp_path / "drop.yml").write_text("_inherit: base.yml\n_drop: [y]\n_overrides: {z: 6}\n")
+    assert load_config(str(tmp_path / "drop.yml")) == {"A": {"x": 1, "z": 6}, "B": {"x": 3, "z": 6}}
+    (tmp_path / "bad_drop.yml").write_text("_inherit: base.yml\n_drop: y\n")
+    with pytest.raises(CLIError, match=r"_drop in .* must be a list of keys"):
+        load_config(str(tmp_path / "bad_drop.yml"))
     (tmp_path / "loop.yml").write_text("_inherit: loop.yml\n")
     with pytest.raises(CLIError, match="inherits from itself"):
         load_config(str(tmp_path / "loop.yml"))
@@ -90,9 +100,8 @@ def test_state_reference_entries_train(variant, tmp_path):
 
 def test_bundled_configs_are_installed():
     for algo in ("sac", "td3"):
-        path = os.path.join(config_dir(), f"{algo}.yml")
-        with open(path) as f:
-            entries = yaml.safe_load(f)
+        assert os.path.isfile(os.path.join(config_dir(), f"{algo}.yml"))
+        entries = load_config(os.path.join(config_dir(), f"{algo}.yml"))  # td3.yml inherits sac.yml's
         assert "SkewFit/FourRooms-v0" in entries and "SkewFit/FourRooms-v0#mle" in entries
         assert entries["SkewFit/FourRooms-v0#mle"]["replay_buffer_kwargs"]["alpha"] == 0.0
     with open(os.path.join(config_dir(), "sac.yml")) as f:
@@ -228,7 +237,8 @@ def test_sigterm_saves_then_exits_143_and_resume_takes_that_save(tmp_path):
     import sys
     import time
 
-    from sb3_skewfit.checkpoints import complete_sets, final_save, resolve_resume
+    from sb3_skewfit.callbacks.checkpoint_sets import complete_sets, final_save
+    from sb3_skewfit.zoo.resume import resolve_resume
 
     env = dict(os.environ, PYTHONWARNINGS="ignore")
     proc = subprocess.Popen(
@@ -278,7 +288,7 @@ def test_sigterm_saves_then_exits_143_and_resume_takes_that_save(tmp_path):
 
 
 def test_dotted_params_set_one_keyword_of_a_dict_entry():
-    from sb3_skewfit.zoo_config import apply_dotted_params
+    from sb3_skewfit.zoo.config import apply_dotted_params
 
     entry = {"replay_buffer_kwargs": "dict(alpha=-1.0, n_importance_samples=10)", "env_kwargs": {"reward_type": "sparse"}}
     out = apply_dotted_params(entry, {"replay_buffer_kwargs.alpha": -0.5, "env_kwargs.n_rooms": 4, "policy_kwargs.x": 1}, "E")
@@ -321,7 +331,7 @@ def test_dotted_params_reach_the_trained_buffer(tmp_path):
 def test_a_signal_during_the_final_save_waits_for_it():
     import signal
 
-    from sb3_skewfit.exp_manager import RunRecord, signals_stop_training
+    from sb3_skewfit.zoo.exp_manager import RunRecord, signals_stop_training
 
     before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
     run = RunRecord(save_path="run")
