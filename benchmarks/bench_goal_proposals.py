@@ -46,8 +46,8 @@ def run_files(run_dir: str) -> tuple[str, str, str, str, bool]:
     read from the rl_zoo3 files of its newest experiment folder (``args.yml``, ``config.yml``)."""
     import yaml
 
-    from sb3_skewfit.zoo.sweep.runs import experiment_folders, newest_checkpoint, read_result
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders, newest_checkpoint, read_result
 
     def saved(folder: str, name: str) -> dict:
         paths = glob.glob(os.path.join(folder, "*", name))

@@ -10,12 +10,12 @@ from stable_baselines3.common.env_checker import check_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import sb3_skewfit.envs  # noqa: F401  (registers the envs)
-from sb3_skewfit import rendering
+from sb3_skewfit.envs import rendering
 from sb3_skewfit.envs.goal_sets import GoalSet, cache_dir, generate_goal_set, goal_set_for
 from sb3_skewfit.envs.image_goal import ImageGoalWrapper, get_image_goal_wrapper
 from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
-from sb3_skewfit.envs.tabletop import PusherEnv
 from sb3_skewfit.envs.rendering import OffscreenRenderer, RenderingBackendError, check_gl_backend, make_camera
+from sb3_skewfit.envs.tabletop import PusherEnv
 
 SCENE_IDS = ["SkewFit/VisualPusher-v0", "SkewFit/VisualDoor-v0", "SkewFit/VisualPickup-v0"]
 FETCH_IDS = [

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from sb3_skewfit import cli
 from sb3_skewfit.oracle import OracleConfig, run_alphas, run_oracle
-from sb3_skewfit.zoo.oracle_command import main, parse_args
 from sb3_skewfit.skew import truncate_weights
+from sb3_skewfit.zoo import cli
+from sb3_skewfit.zoo.oracle_command import main, parse_args
 
 # The smallest budget found to separate alpha = -1 from alpha = 0 with the default uniform_fraction
 # 0.5 (last buffer entropy: margins 0.057 / 0.089 on seeds 0 / 1; mean goal entropy over the last 4

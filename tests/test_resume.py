@@ -12,9 +12,9 @@ from cli_helpers import run_cli as _run_cli
 from cli_helpers import tiny_pixel_args
 from stable_baselines3.common.save_util import load_from_pkl
 
-from sb3_skewfit import cli
 from sb3_skewfit.callbacks import VAETrainingCallback
 from sb3_skewfit.vae import load_vae, save_vae
+from sb3_skewfit.zoo import cli
 
 ENV_ID = "SkewFit/VisualDoor-v0"
 TINY = [

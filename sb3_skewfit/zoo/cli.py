@@ -215,9 +215,9 @@ def cmd_enjoy(argv: list[str]) -> None:
             raise CLIError("enjoy renders into a pygame window: pip install pygame, or pass --no-render") from None
     from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
-    from sb3_skewfit.zoo import _zoo_compat
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
     from sb3_skewfit.vec_env import LatentGoalVecEnv
+    from sb3_skewfit.zoo import _zoo_compat
 
     def fix_hyperparams(hyperparams):
         # rl_zoo3 passes the env to ``load`` only for "HerReplayBuffer" configs; ours are subclasses.

@@ -21,8 +21,8 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
-from sb3_skewfit.envs.tabletop.model_builder import SceneSpec, arm_elbow, load_scene_model, segment_pose
 from sb3_skewfit.envs.rendering import CameraSpec, OffscreenRenderer
+from sb3_skewfit.envs.tabletop.model_builder import SceneSpec, arm_elbow, load_scene_model, segment_pose
 
 
 class TabletopGoalEnv(gym.Env):

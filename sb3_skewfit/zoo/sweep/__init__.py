@@ -44,6 +44,7 @@ import argparse
 import os
 import sys
 
+from sb3_skewfit.zoo.config import plain_text
 from sb3_skewfit.zoo.sweep.report import report
 from sb3_skewfit.zoo.sweep.runs import (
     LOCK_STALE_S,
@@ -56,7 +57,6 @@ from sb3_skewfit.zoo.sweep.runs import (
     run_local,
 )
 from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep, SweepError
-from sb3_skewfit.zoo.config import plain_text
 
 __all__ = [
     "LOCK_STALE_S",

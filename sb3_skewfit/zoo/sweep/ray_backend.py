@@ -19,8 +19,8 @@ Ray is imported only here, so the package imports and runs local sweeps without 
 from __future__ import annotations
 
 import os
-from typing import Any
 from collections.abc import Callable
+from typing import Any
 
 from sb3_skewfit.zoo.sweep.runs import RESULT_NAME, _describe, _summary, _write_json_atomic, execute_run
 from sb3_skewfit.zoo.sweep.spec import Sweep, SweepError
