@@ -215,12 +215,6 @@ class SIRSampler:
         """``n`` items drawn with replacement from the weights."""
         return self.items[self.sample_positions(n, rng)]
 
-    def probabilities(self) -> np.ndarray:
-        """The categorical distribution the sampler draws from."""
-        if self.cdf is None:
-            return np.full(self.items.size, 1.0 / self.items.size)
-        return np.diff(self.cdf, prepend=0.0)
-
 
 def skewed_tv(
     name: str, log_a: np.ndarray, log_b: np.ndarray, alpha: float, max_weight_ratio: float | None = None

@@ -1,4 +1,4 @@
-# Four Rooms RL (the main job's setting, 40K steps), evaluated on goals from the evaluation stream
+# Four Rooms RL (the default run's setting, 40K steps), evaluated on goals from the evaluation stream
 # (never a training goal): Skew-Fit (the entry, alpha = -2, goals from p_skewed), alpha = -1 (the
 # value the entry was chosen against), alpha = 0 (mle) and SAC + HER on the env's own uniform goals.
 # Seeds 0-4 are the seeds alpha = -2 and the 250-batch skewed VAE trainings were chosen on; seeds

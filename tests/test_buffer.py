@@ -31,6 +31,13 @@ N_BITS = 4
 EP_LEN = 5
 
 
+def sir_probabilities(sir):
+    """The categorical distribution a SIRSampler draws from (uniform without weights)."""
+    if sir.cdf is None:
+        return np.full(sir.items.size, 1.0 / sir.items.size)
+    return np.diff(sir.cdf, prepend=0.0)
+
+
 def make_venv(n_envs=1):
     return DummyVecEnv([lambda: BitFlippingEnv(n_bits=N_BITS, continuous=True, max_steps=EP_LEN)] * n_envs)
 
@@ -251,7 +258,7 @@ def test_mle_phase_is_uniform_and_alpha_zero_is_uniform():
         fill([buf], venv, 100)
         stats = buf.refresh(QuadraticDensity((N_BITS,)), skew=skew)
         assert not buf.skew_active and stats["ess_fraction"] == 1.0
-        np.testing.assert_allclose(buf._sir.probabilities(), 1 / buf.valid_slots().size)
+        np.testing.assert_allclose(sir_probabilities(buf._sir), 1 / buf.valid_slots().size)
 
 
 def test_in_progress_and_overwritten_slots_never_sampled():
@@ -412,7 +419,7 @@ def test_max_weight_ratio_truncates_p_skewed():
     buf, venv = make_buffer(alpha=-1.0, max_weight_ratio=2.0, seed=0)
     fill([buf], venv, 100)
     buf.refresh(QuadraticDensity((N_BITS,), scale=20.0))  # a steep density: very uneven weights
-    p = buf._sir.probabilities()
+    p = sir_probabilities(buf._sir)
     assert p.max() * p.size <= 2.0 + 1e-9
     assert p.sum() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="max_weight_ratio"):

@@ -10,7 +10,7 @@ from stable_baselines3 import SAC, TD3
 from stable_baselines3.common.env_util import make_vec_env
 
 import sb3_skewfit.envs  # noqa: F401
-from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
+from sb3_skewfit.buffers import LatentSkewFitReplayBuffer
 from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback, build_density_model
 from sb3_skewfit.vae import ConvVAE, save_vae
 from sb3_skewfit.vec_env import LatentGoalVecEnv
@@ -442,7 +442,7 @@ def test_short_run_trains_the_wrapper_vae(algo, tmp_path):
     grids = callback.image_grids(4)  # App. B.3 / Fig. 12 grids, 50 px per 48 px image
     assert grids["vae/reconstructions"].shape == (100, 200, 3) and grids["vae/prior_samples"].shape == (50, 200, 3)
     assert grids["goals/p_skewed_samples"].dtype == np.uint8
-    # Item 4 of the learning issue: is the latent space usable? Logged at every VAE update.
+    # Is the latent space usable by a policy? Logged at every VAE update (latent/*).
     last = callback.history[-1]
     assert 0 <= last["latent/active_units"] <= 4 and last["latent/encoder_std_mean"] >= last["latent/encoder_std_min"] >= 0
     for key in ("latent/encoding_nn_distance", "latent/skewed_goal_distance", "latent/prior_goal_distance"):
@@ -492,8 +492,6 @@ def test_bad_inputs_are_clear(tmp_path):
     with pytest.raises(ValueError, match=r"needs the env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv"):
         raw = make_vec_env(ENV_ID, n_envs=1)
         LatentSkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=raw)
-    with pytest.raises(TypeError, match="use replay_buffer_class=LatentSkewFitReplayBuffer"):
-        SkewFitReplayBuffer(10, venv.observation_space, venv.action_space, env=venv, latent=True)
     with pytest.raises(ValueError, match="model_class 'conv' needs uint8 frames"):
         build_density_model(venv.observation_space["achieved_goal"], "conv")
     # A saved VAE whose latent size differs from the env's LatentGoalVecEnv.

@@ -16,6 +16,13 @@ from sb3_skewfit.skew import (
 )
 
 
+def sir_probabilities(sir):
+    """The categorical distribution a SIRSampler draws from (uniform without weights)."""
+    if sir.cdf is None:
+        return np.full(sir.items.size, 1.0 / sir.items.size)
+    return np.diff(sir.cdf, prepend=0.0)
+
+
 def test_skew_weights_exact_small_case():
     # q = (0.5, 0.25, 0.25), alpha = -1: w proportional to (2, 4, 4) -> (0.2, 0.4, 0.4)
     w = skew_weights(np.log([0.5, 0.25, 0.25]), alpha=-1.0)
@@ -104,7 +111,7 @@ def test_sir_frequencies_match_weights():
     freq = np.array([(draws == i).mean() for i in items])
     np.testing.assert_allclose(freq, w, atol=0.005)
     assert (draws == 101).sum() == 0  # zero weight: never drawn
-    np.testing.assert_allclose(sir.probabilities(), w)
+    np.testing.assert_allclose(sir_probabilities(sir), w)
 
 
 def test_sir_reproducible_and_uniform_fallback():

@@ -123,11 +123,6 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     _n_sampled_goal_passed: bool
 
     def __new__(cls, *args: Any, **kwargs: Any):
-        if "latent" in kwargs:
-            raise TypeError(
-                f"{cls.__name__} takes no 'latent' argument: for a LatentGoalVecEnv use "
-                "replay_buffer_class=LatentSkewFitReplayBuffer (sb3_skewfit.LatentSkewFitReplayBuffer)"
-            )
         buffer = super().__new__(cls)
         if args or kwargs:  # a construction, not a copy or an unpickling
             # n_sampled_goal sets the goal mix only when the caller passed it, not when a subclass

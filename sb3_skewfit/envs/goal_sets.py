@@ -219,19 +219,3 @@ def goal_set_for(
     goal_set.metadata["sb3_skewfit"] = __version__
     goal_set.save(path)
     return goal_set
-
-
-def load_goal_set(env_id: str, n_goals: int = 100, seed: int = 0, **make_kwargs: Any) -> GoalSet:
-    """The goal set of a registered visual env (e.g. ``"SkewFit/VisualPickup-v0"``).
-
-    :param env_id: registered id of an image goal env
-    :param n_goals: number of goals
-    :param seed: generator seed
-    :param make_kwargs: passed to ``gym.make``
-    :return: the goal set (cached)
-    """
-    env = gym.make(env_id, **make_kwargs)
-    try:
-        return goal_set_for(env, n_goals, seed)
-    finally:
-        env.close()
