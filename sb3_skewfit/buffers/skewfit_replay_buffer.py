@@ -108,6 +108,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         ``estimator_noise_ess_fraction`` (the ESS of those weights over the slots): a p_skewed
         with all its mass on one state under both estimates also scores ~0. Also
         ``log_density_noise``, the mean absolute difference of the estimates in nats. 0 disables it
+        (its cost per refresh: the "Diagnostics at a full buffer" section of the measurements page)
     :param seed: seed of the SIR random generator; None derives one from the state of numpy's
         global RNG (which SB3 seeds from the model's seed before it builds the buffer) without
         drawing from it (:func:`~sb3_skewfit.seeding.make_generator`)
