@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.evaluation import evaluate_policy
-from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization, unwrap_vec_wrapper
+from stable_baselines3.common.vec_env import VecEnv, sync_envs_normalization
 
-from sb3_skewfit.vec_env import LatentGoalVecEnv
+from sb3_skewfit.latent import frame_sender
 
 #: Info keys logged as final metrics when present (App. D metrics, then the other tasks').
 DEFAULT_METRICS = ("puck_distance", "angle_difference", "object_distance", "hand_distance", "xy_distance", "distance")
@@ -31,8 +31,8 @@ def use_training_vae(eval_env: VecEnv, training_env: VecEnv) -> None:
     :param eval_env: the evaluation env
     :param training_env: the training env
     """
-    eval_latent = unwrap_vec_wrapper(eval_env, LatentGoalVecEnv)
-    train_latent = unwrap_vec_wrapper(training_env, LatentGoalVecEnv)
+    eval_latent = frame_sender(eval_env)
+    train_latent = frame_sender(training_env)
     if eval_latent is not None and train_latent is not None and eval_latent.vae is not train_latent.vae:
         eval_latent.use_vae(train_latent.vae)
 

@@ -520,12 +520,9 @@ TABLE_3 = {  # path length is the registration's; latent size, beta, alpha, sche
 
 @pytest.mark.parametrize("algo", ["sac", "td3"])
 def test_visual_configs_follow_tables_2_and_3(algo):
-    import yaml
+    from sb3_skewfit.zoo.config import config_dir, load_config
 
-    from sb3_skewfit.zoo.config import config_dir
-
-    with open(os.path.join(config_dir(), f"{algo}.yml")) as f:
-        entries = yaml.safe_load(f)
+    entries = load_config(os.path.join(config_dir(), f"{algo}.yml"))  # td3.yml: sac.yml's entries
     assert "SkewFit/FourRooms-v0" in entries
     for env_id, table in TABLE_3.items():
         for variant in ("", "#rig", "#hazan"):

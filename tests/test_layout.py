@@ -60,3 +60,32 @@ def test_the_library_imports_nothing_from_the_application():
     graph = tool.import_graph()
     assert any(m.startswith(tool.APPLICATION + ".") for m in graph)
     assert tool.application_imports(graph) == {}
+
+
+def test_the_tool_finds_type_tests_on_buffer_and_vec_env_classes_outside_their_modules(tmp_path):
+    tool = _import_graph_tool()
+    package = tmp_path / tool.PACKAGE
+    for folder in ("buffers", "vec_env", "callbacks"):
+        (package / folder).mkdir(parents=True)
+        (package / folder / "__init__.py").write_text("")
+    (package / "__init__.py").write_text("")
+    (package / "buffers" / "mine.py").write_text(
+        "class MyBuffer:\n    def same(self, other):\n        return isinstance(other, MyBuffer)\n"
+    )
+    (package / "vec_env" / "wrap.py").write_text("from typing import Protocol\nclass Wrap: ...\nclass Asks(Protocol): ...\n")
+    (package / "callbacks" / "cb.py").write_text(
+        "from stable_baselines3.common.vec_env import unwrap_vec_wrapper\n"
+        "from sb3_skewfit.buffers import mine\n"
+        "def f(b, env):\n"
+        "    return isinstance(b, (int, mine.MyBuffer)), unwrap_vec_wrapper(env, Wrap), isinstance(b, Asks)\n"
+    )
+    assert tool.foreign_type_tests(tmp_path) == [
+        "sb3_skewfit.callbacks.cb:4: isinstance(..., MyBuffer)",
+        "sb3_skewfit.callbacks.cb:4: unwrap_vec_wrapper(..., Wrap)",
+    ]
+
+
+def test_no_type_test_on_a_buffer_or_vec_env_class_outside_its_module():
+    tool = _import_graph_tool()
+    assert {"SkewFitReplayBuffer", "LatentSkewFitReplayBuffer", "LatentGoalVecEnv"} <= set(tool.typed_classes())
+    assert tool.foreign_type_tests() == []

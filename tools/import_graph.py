@@ -5,12 +5,18 @@ The application is ``sb3_skewfit.zoo`` (the command line over rl_zoo3); the rest
 the library, which imports nothing from it, except the entry points kept at their old paths
 (:data:`ENTRY_POINTS`: ``python -m sb3_skewfit`` and ``python -m sb3_skewfit.cli``).
 
+Type tests on the package's replay buffer and VecEnv classes (the classes defined under
+:data:`TYPED_PACKAGES`) stay in the module that defines the class: ``isinstance`` /
+``issubclass`` / SB3's ``unwrap_vec_wrapper`` / ``is_vecenv_wrapped`` naming one of them anywhere
+else is reported; other code asks through the Protocols and lookups those modules offer.
+
 Every ``import`` and ``from ... import`` between the package's own modules counts, including those
 inside functions (a function-level import hides a cycle from the interpreter, not from the reader).
 Imports under ``if TYPE_CHECKING:`` are left out: they never run.
 
 Usage: python tools/import_graph.py [--max-lines 500]
-(exit status 1 on a cycle, a long module or a library module importing the application)
+(exit status 1 on a cycle, a long module, a library module importing the application or a type
+test on a buffer / VecEnv class outside its module)
 """
 
 from __future__ import annotations
@@ -25,6 +31,9 @@ ROOT = Path(__file__).resolve().parent.parent
 APPLICATION = f"{PACKAGE}.zoo"
 #: Library-side modules that only start the application's command line.
 ENTRY_POINTS = (f"{PACKAGE}.__main__", f"{PACKAGE}.cli")
+#: Packages whose classes only their own module tests for (replay buffers, VecEnv wrappers).
+TYPED_PACKAGES = (f"{PACKAGE}.buffers", f"{PACKAGE}.vec_env")
+TYPE_TESTS = ("isinstance", "issubclass", "unwrap_vec_wrapper", "is_vecenv_wrapped")
 
 
 def module_files(root: Path = ROOT) -> dict[str, Path]:
@@ -141,6 +150,38 @@ def application_imports(graph: dict[str, set[str]]) -> dict[str, list[str]]:
     }
 
 
+def typed_classes(root: Path = ROOT) -> dict[str, str]:
+    """Class name -> defining module, for the classes of :data:`TYPED_PACKAGES`."""
+    found = {}
+    for module, path in module_files(root).items():
+        if any(module == p or module.startswith(p + ".") for p in TYPED_PACKAGES):
+            for node in ast.walk(ast.parse(path.read_text(), str(path))):
+                if isinstance(node, ast.ClassDef) and "Protocol" not in {getattr(b, "id", "") for b in node.bases}:
+                    found[node.name] = module
+    return found
+
+
+def foreign_type_tests(root: Path = ROOT) -> list[str]:
+    """``module:line: call(..., Class)`` for each type test on a class of :data:`TYPED_PACKAGES`
+    outside the module that defines it."""
+    classes = typed_classes(root)
+    found = []
+    for module, path in module_files(root).items():
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if not (isinstance(node, ast.Call) and len(node.args) >= 2):
+                continue
+            func = node.func.attr if isinstance(node.func, ast.Attribute) else getattr(node.func, "id", None)
+            if func not in TYPE_TESTS:
+                continue
+            target = node.args[1]
+            names = target.elts if isinstance(target, ast.Tuple) else [target]
+            for name in names:
+                cls = name.attr if isinstance(name, ast.Attribute) else getattr(name, "id", None)
+                if cls in classes and classes[cls] != module:
+                    found.append(f"{module}:{node.lineno}: {func}(..., {cls})")
+    return found
+
+
 def long_modules(max_lines: int, root: Path = ROOT) -> dict[str, int]:
     """Modules with more than ``max_lines`` lines."""
     lengths = {m: len(p.read_text().splitlines()) for m, p in module_files(root).items()}
@@ -155,9 +196,11 @@ def main(argv: list[str] | None = None) -> int:
     found = cycles(graph)
     long = long_modules(args.max_lines)
     upward = application_imports(graph)
+    type_tests = foreign_type_tests()
     print(
         f"{len(graph)} modules, {sum(map(len, graph.values()))} imports, {len(found)} cycle(s), "
-        f"{len(upward)} library module(s) importing {APPLICATION}"
+        f"{len(upward)} library module(s) importing {APPLICATION}, "
+        f"{len(type_tests)} type test(s) on a buffer / VecEnv class outside its module"
     )
     for component in found:
         print("cycle: " + " <-> ".join(component))
@@ -165,7 +208,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"over {args.max_lines} lines: {module} ({n})")
     for module, targets in upward.items():
         print(f"library imports the application: {module} -> {', '.join(targets)}")
-    return 1 if found or long or upward else 0
+    for line in type_tests:
+        print(f"type test outside the class's module: {line}")
+    return 1 if found or long or upward or type_tests else 0
 
 
 if __name__ == "__main__":

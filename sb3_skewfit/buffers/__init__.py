@@ -15,7 +15,8 @@
 from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
 from sb3_skewfit.buffers.frame_store import FrameStore, default_episode_frames_capacity
 from sb3_skewfit.buffers.latent_replay_buffer import LatentSkewFitReplayBuffer
-from sb3_skewfit.buffers.skewfit_replay_buffer import DensityModel, SkewFitReplayBuffer
+from sb3_skewfit.buffers.density_model import DensityModel
+from sb3_skewfit.buffers.skewfit_replay_buffer import SkewFitReplayBuffer
 from sb3_skewfit.buffers.storage import select_frame_keys
 
 __all__ = [

@@ -21,26 +21,15 @@ from typing import Any, cast
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_wrapper
+from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers.arguments import check_buffer_arguments
-from sb3_skewfit.buffers.skewfit_replay_buffer import DensityModel, SkewFitReplayBuffer
+from sb3_skewfit.buffers.density_model import DensityModel
+from sb3_skewfit.buffers.skewfit_replay_buffer import SkewFitReplayBuffer
 from sb3_skewfit.buffers.storage import InfoFrameStorage, ObservationStorage, env_episode_length
-from sb3_skewfit.vec_env.latent_goal import LatentGoalVecEnv, latent_distance_reward
-
-
-def latent_frame_shape(env: VecEnv | None, frame_shape: Sequence[int] | None) -> tuple[int, ...]:
-    """The shape of the frames a latent buffer stores: ``frame_shape``, or the LatentGoalVecEnv's."""
-    if frame_shape is None:
-        wrapper = None if env is None else unwrap_vec_wrapper(env, LatentGoalVecEnv)
-        if wrapper is None:
-            raise ValueError(
-                "LatentSkewFitReplayBuffer needs the env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv "
-                "(or pass frame_shape=(48, 48, 3))"
-            )
-        frame_shape = wrapper.frame_space.shape
-    return tuple(int(s) for s in frame_shape)
+from sb3_skewfit.latent import frame_shape as sender_frame_shape
+from sb3_skewfit.latent import latent_distance_reward
 
 
 class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
@@ -59,7 +48,8 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         ``dist_mu`` / ``dist_std``). N(0, I) until the first refresh
     """
 
-    _density_inputs_name = "stored frames"
+    density_inputs_name = "stored frames"
+    stores_env_frames = True
 
     def __init__(
         self,
@@ -82,7 +72,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         checked = check_buffer_arguments(
             latent_observation_space=observation_space, prior_goal_distribution=prior_goal_distribution
         )
-        self.frame_shape = latent_frame_shape(env, frame_shape)  # read by _make_storage
+        self.frame_shape = sender_frame_shape(env, frame_shape, type(self).__name__)  # read by _make_storage
         super().__init__(
             buffer_size,
             observation_space,
@@ -208,6 +198,10 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
     @property
     def _prior_goals_available(self) -> bool:
         return True
+
+    def density_diagnostics(self) -> dict[str, float]:
+        """:meth:`latent_diagnostics`, logged as ``latent/<name>``."""
+        return {f"latent/{k}": v for k, v in self.latent_diagnostics().items()}
 
     def latent_diagnostics(self, n: int = 2000) -> dict[str, float]:
         """Is the latent space usable by a policy? From up to ``n`` stored next-state encodings: the

@@ -31,7 +31,7 @@ latents of a :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import torch as th
@@ -41,6 +41,7 @@ from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers.arguments import check_buffer_arguments
 from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
+from sb3_skewfit.buffers.density_model import DensityModel
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.skew import (
     SIRSampler,
@@ -51,14 +52,6 @@ from sb3_skewfit.skew import (
     truncate_weights,
     weight_entropy,
 )
-
-
-class DensityModel(Protocol):
-    """What the buffer needs of a density model (both VAEs of :mod:`sb3_skewfit.vae` are one)."""
-
-    def log_prob(self, x: Any, n_samples: int = 10, estimator: str = "iwae") -> th.Tensor: ...
-
-    def sample(self, n: int, noise: bool = True) -> th.Tensor: ...
 
 
 class SkewFitReplayBuffer(CompactHerReplayBuffer):
@@ -117,8 +110,9 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         mean log density of that refresh
     """
 
-    # What the density model is fit to (:meth:`density_inputs`), as error messages name it.
-    _density_inputs_name = "achieved_goal"
+    density_inputs_name = "achieved_goal"  #: what the density model is fit to, as messages name it
+    #: Whether the density inputs are frames a frame sender (:func:`sb3_skewfit.latent.frame_sender`) passes in infos.
+    stores_env_frames: bool = False
 
     # Whether the caller passed n_sampled_goal (set by __new__, read once by __init__).
     _n_sampled_goal_passed: bool
@@ -282,7 +276,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         else:
             self._check_density_model(density_model)
             stats.update(self._follow_density_model(density_model))
-            self.skew_active = bool(skew) and self.alpha != 0.0
+            self.skew_active = self.skews(skew)
             if self._log_density_needed:
                 table = self._density_candidates(valid.size)  # positions (into valid) of the table's slots
                 est_b, est_e = b_idx[table], e_idx[table]
@@ -323,6 +317,14 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         self.refresh_stats = stats
         return stats
 
+    def skews(self, skew_phase: bool = True) -> bool:
+        """ "Are we skewing now", decided here only: in a skew phase, with alpha != 0 (:meth:`refresh` too)."""
+        return bool(skew_phase) and self.alpha != 0.0
+
+    def density_diagnostics(self) -> dict[str, float]:
+        """Statistics logged after each VAE update, by logged name (the latent buffer's ``latent/*``)."""
+        return {}
+
     def _follow_density_model(self, model: DensityModel) -> dict[str, float]:
         """What :meth:`refresh` updates from a new model before estimating log q; its statistics."""
         return {}
@@ -362,7 +364,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         expected = getattr(model, "input_shape", None)
         if expected is not None and tuple(expected) != tuple(goal_shape):
             raise ValueError(
-                f"density model input shape {tuple(expected)} does not match the buffer's {self._density_inputs_name} "
+                f"density model input shape {tuple(expected)} does not match the buffer's {self.density_inputs_name} "
                 f"shape {tuple(goal_shape)}: build the VAE for the goal space of this env"
             )
 

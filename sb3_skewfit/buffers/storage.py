@@ -26,14 +26,9 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_skewfit.buffers.frame_store import FrameStore, default_episode_frames_capacity
-from sb3_skewfit.vec_env.latent_goal import FRAMES_INFO_KEY
+from sb3_skewfit.latent import FRAMES_INFO_KEY, is_frame_space
 
 GOAL_ENV_KEYS = ("observation", "achieved_goal", "desired_goal")
-
-
-def is_frame_space(space: spaces.Space) -> bool:
-    """Whether ``space`` holds images: uint8 Box of rank 3."""
-    return isinstance(space, spaces.Box) and space.dtype == np.uint8 and len(space.shape) == 3
 
 
 def select_frame_keys(observation_space: spaces.Dict, frame_keys: str | Sequence[str] | None) -> list[str]:

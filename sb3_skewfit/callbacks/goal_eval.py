@@ -26,11 +26,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
-from stable_baselines3.common.vec_env import VecEnv, unwrap_vec_wrapper
+from stable_baselines3.common.vec_env import VecEnv
 
 from sb3_skewfit.evaluation import DEFAULT_METRICS, use_training_vae
 from sb3_skewfit.vae import save_vae
-from sb3_skewfit.vec_env import LatentGoalVecEnv
+from sb3_skewfit.latent import frame_sender
 
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:
@@ -188,7 +188,7 @@ class GoalEvalCallback(EvalCallback):
         assert self.best_model_dir is not None
         path = os.path.join(self.best_model_dir, "best_model")
         self.model.save(path)
-        latent = unwrap_vec_wrapper(self.training_env, LatentGoalVecEnv)
+        latent = frame_sender(self.training_env)
         if latent is not None:
             save_vae(path + "_vae.pt", latent.vae, extra={"num_timesteps": int(self.num_timesteps)})
         if self.callback_on_new_best_model is not None:
@@ -199,7 +199,7 @@ class GoalEvalCallback(EvalCallback):
         if evaluating:
             use_training_vae(self.eval_env, self.training_env)
             self._episode_metrics = {}
-            self._latent_eval = unwrap_vec_wrapper(self.eval_env, LatentGoalVecEnv) is not None
+            self._latent_eval = frame_sender(self.eval_env) is not None
             self._latent_distances = []
         best_mean_reward = self.best_mean_reward  # SB3's evaluation below updates it
         continue_training = super()._on_step()

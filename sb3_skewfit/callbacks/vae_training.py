@@ -9,9 +9,25 @@ rebuilds the SIR table, so exploration goals and relabelled goals follow the new
 It runs in ``_on_rollout_end``: after the rollout and before the gradient steps of the policy. The
 schedules are those of :mod:`sb3_skewfit.callbacks.schedules`.
 
-From pixels (App. C.4, Alg. 2) the VAE is the one the :class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`
-of the training env owns: the callback trains it on frames from the buffer's frame store; the
-refresh re-encodes every stored frame, and the wrapper re-encodes its current frames and goals.
+Who owns the VAE:
+
+- from states (Four Rooms, Ant, Fetch): the callback. It builds the VAE from ``model_class`` /
+  ``vae_kwargs`` over the buffer's ``density_space`` (or takes ``vae``, or the checkpoint of
+  ``load_path``), trains it and hands it to :meth:`SkewFitReplayBuffer.refresh`; nothing else
+  holds it.
+- from pixels (App. C.4, Alg. 2): the frame-sending VecEnv of the training env
+  (:class:`~sb3_skewfit.vec_env.LatentGoalVecEnv`, found with
+  :func:`sb3_skewfit.latent.frame_sender`), which encodes every observation with it and must
+  exist before SB3 builds the policy. The callback trains that same object: a ``vae`` given to
+  the callback replaces the wrapper's (``use_vae``), a ``load_path`` checkpoint is loaded into
+  the wrapper's own VAE (evaluation envs that share it stay linked) and the optimizer is rebuilt
+  over its parameters. The buffer (``stores_env_frames``) trains it on its stored frames, and
+  its refresh re-encodes every stored frame; the wrapper then re-encodes its current frames and
+  goals.
+
+The callback asks the buffer and the env what it needs (``stores_env_frames``,
+``density_inputs_name``, ``density_diagnostics``, ``skews``; :func:`~sb3_skewfit.latent.frame_sender`,
+:func:`~sb3_skewfit.vec_env.exploration_wrapper`) and never tests their types.
 """
 
 from __future__ import annotations
@@ -19,24 +35,40 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, Protocol, cast, runtime_checkable
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Image
-from stable_baselines3.common.vec_env import unwrap_vec_wrapper
 
-from sb3_skewfit.buffers import LatentSkewFitReplayBuffer, SkewFitReplayBuffer
 from sb3_skewfit.callbacks.schedules import SCHEDULES, resolve_schedule
+from sb3_skewfit.latent import FrameSender, frame_sender, is_frame_space
 from sb3_skewfit.skew import SKEW_PHASE_UNIFORM_FRACTION
 from sb3_skewfit.vae import VAE, ConvVAE, MlpVAE, check_input_shape, load_vae, save_vae
-from sb3_skewfit.vec_env import ExplorationGoalVecEnv, LatentGoalVecEnv
-from sb3_skewfit.vec_env.exploration_goal import check_goal_source
+from sb3_skewfit.vec_env.exploration_goal import check_goal_source, exploration_wrapper
 
 if TYPE_CHECKING:
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    from sb3_skewfit.buffers import SkewFitReplayBuffer
+
+
+@runtime_checkable
+class DensityBuffer(Protocol):
+    """What the callback needs of the replay buffer (a :class:`~sb3_skewfit.buffers.SkewFitReplayBuffer`)."""
+
+    stores_env_frames: bool
+    density_inputs_name: str
+
+    def refresh(self, density_model: Any = None, skew: bool = True) -> dict[str, float]: ...
+
+    def sample_density_data(self, n: int, skewed: bool = True) -> np.ndarray: ...
+
+    def skews(self, skew_phase: bool = True) -> bool: ...
+
+    def density_diagnostics(self) -> dict[str, float]: ...
 
 
 def build_density_model(goal_space: spaces.Space, model_class: str | None = None, **kwargs: Any) -> VAE:
@@ -50,7 +82,7 @@ def build_density_model(goal_space: spaces.Space, model_class: str | None = None
     """
     if not isinstance(goal_space, spaces.Box):
         raise ValueError(f"the density model needs a Box goal space, got {goal_space}")
-    is_frame = goal_space.dtype == np.uint8 and len(goal_space.shape) == 3
+    is_frame = is_frame_space(goal_space)
     if model_class is None:
         model_class = "conv" if is_frame else "mlp"
     if model_class == "mlp":
@@ -170,25 +202,25 @@ class VAETrainingCallback(BaseCallback):
         self.n_trainings = 0
         self.history: list[dict[str, float]] = []
         self.log_images = int(log_images)
-        self.latent_env: LatentGoalVecEnv | None = None
+        self.latent_env: FrameSender | None = None
         self._initialised = False
 
     # ------------------------------------------------------------------ set-up
     @property
     def buffer(self) -> SkewFitReplayBuffer:
         # Checked in _init_callback.
-        return cast(SkewFitReplayBuffer, self.model.replay_buffer)
+        return cast("SkewFitReplayBuffer", self.model.replay_buffer)
 
     def _init_callback(self) -> None:
-        if not isinstance(self.model.replay_buffer, SkewFitReplayBuffer):
+        if not isinstance(self.model.replay_buffer, DensityBuffer):
             raise TypeError(
                 "VAETrainingCallback needs replay_buffer_class=SkewFitReplayBuffer, "
                 f"got {type(self.model.replay_buffer).__name__}"
             )
-        self.latent_env = unwrap_vec_wrapper(self.training_env, LatentGoalVecEnv)
+        self.latent_env = frame_sender(self.training_env)
         if self.latent_env is not None:
             self._use_latent_env_vae(self.latent_env)
-        elif isinstance(self.buffer, LatentSkewFitReplayBuffer):
+        elif self.buffer.stores_env_frames:
             raise TypeError("LatentSkewFitReplayBuffer needs the training env wrapped in sb3_skewfit.vec_env.LatentGoalVecEnv")
         elif self.load_path is not None:
             self.load(self.load_path)
@@ -196,8 +228,7 @@ class VAETrainingCallback(BaseCallback):
         elif self.vae is None:
             self.vae = build_density_model(self.buffer.density_space, self.model_class, **self.vae_kwargs)
         assert self.vae is not None
-        what = "stored frames" if isinstance(self.buffer, LatentSkewFitReplayBuffer) else "achieved_goal"
-        check_input_shape(self.vae, self.buffer.density_space.shape, what=what)
+        check_input_shape(self.vae, self.buffer.density_space.shape, what=self.buffer.density_inputs_name)
         self.vae.to(self.device)
         if self.optimizer is None:
             self.optimizer = make_adam(self.vae.parameters(), self.learning_rate)
@@ -228,9 +259,10 @@ class VAETrainingCallback(BaseCallback):
             )
             self.last_train_step = None
 
-    def _use_latent_env_vae(self, env: LatentGoalVecEnv) -> None:
-        """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it."""
-        if not isinstance(self.buffer, LatentSkewFitReplayBuffer):
+    def _use_latent_env_vae(self, env: FrameSender) -> None:
+        """Pixels (App. C.4): train the VAE the wrapper encodes with, restoring a checkpoint into it
+        (who owns the VAE: the module text)."""
+        if not self.buffer.stores_env_frames:
             raise TypeError(
                 "a LatentGoalVecEnv needs replay_buffer_class=LatentSkewFitReplayBuffer "
                 "(the buffer must store its frames and latents)"
@@ -268,7 +300,7 @@ class VAETrainingCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         self._check_schedule_position()
-        wrapper = unwrap_vec_wrapper(self.training_env, ExplorationGoalVecEnv)
+        wrapper = exploration_wrapper(self.training_env)
         if wrapper is not None:
             wrapper.attach(self.buffer, self.exploration_goal_source)
             # learn() reset the env before this callback started: the episodes in progress get
@@ -302,7 +334,7 @@ class VAETrainingCallback(BaseCallback):
             if self.latent_env is not None:
                 self._reencode_current_observation(self.latent_env)
 
-    def _reencode_current_observation(self, env: LatentGoalVecEnv) -> None:
+    def _reencode_current_observation(self, env: FrameSender) -> None:
         # The next transition starts from the model's last observation: encode it (and the
         # episode goals) with the new VAE, as the refresh did for every stored frame.
         self._set_last_obs(env.reencode())
@@ -356,7 +388,7 @@ class VAETrainingCallback(BaseCallback):
     def train_and_refresh(self, phase: dict[str, Any], t: int) -> dict[str, float]:
         """One scheduled VAE update (Alg. 2 l. 25-30) followed by a full refresh of the buffer."""
         skewed = phase["skew"] and self.n_trainings > 0
-        if skewed and self.buffer.alpha != 0.0 and not self.buffer.skew_active:
+        if skewed and self.buffer.skews() and not self.buffer.skew_active:
             # Entering the skew phase: build p_skewed from the current model before sampling it.
             self.buffer.refresh(self.vae, skew=True)
         start = time.perf_counter()
@@ -375,8 +407,7 @@ class VAETrainingCallback(BaseCallback):
         )
         record["vae/skewed_training"] = float(skewed)
         record.update({f"skew/{k}": v for k, v in stats.items()})
-        if isinstance(self.buffer, LatentSkewFitReplayBuffer):
-            record.update({f"latent/{k}": v for k, v in self.buffer.latent_diagnostics().items()})
+        record.update(self.buffer.density_diagnostics())
         record.update(self._goal_entropies())
         for k, v in record.items():
             self.logger.record(k, v)
@@ -414,7 +445,7 @@ class VAETrainingCallback(BaseCallback):
 
     def _goal_entropies(self) -> dict[str, float]:
         """Grid entropies of the goal distributions, where the env defines ``coverage_entropy``."""
-        if self.entropy_samples <= 0 or isinstance(self.buffer, LatentSkewFitReplayBuffer):
+        if self.entropy_samples <= 0 or self.buffer.stores_env_frames:  # latents: no grid of states
             return {}
         try:
             if not self.training_env.has_attr("coverage_entropy"):

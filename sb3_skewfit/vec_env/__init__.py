@@ -5,10 +5,11 @@
 - :class:`LatentGoalVecEnv`: image goal observations encoded into VAE latents, with the same
   exploration goals (App. C.4).
 
-Find one in a wrapper chain with SB3's :func:`~stable_baselines3.common.vec_env.unwrap_vec_wrapper`.
+Find one in a wrapper chain with :func:`exploration_wrapper` (either) or
+:func:`sb3_skewfit.latent.frame_sender` (the one that sends frames: a LatentGoalVecEnv).
 """
 
-from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv
+from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv, exploration_wrapper
 from sb3_skewfit.vec_env.latent_goal import LatentGoalVecEnv
 
-__all__ = ["ExplorationGoalVecEnv", "LatentGoalVecEnv"]
+__all__ = ["ExplorationGoalVecEnv", "LatentGoalVecEnv", "exploration_wrapper"]

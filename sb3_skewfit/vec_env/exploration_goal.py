@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 import numpy as np
-from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper, unwrap_vec_wrapper
 
 EXPLORATION_GOAL_SOURCES = ("skewed", "prior", "env")
 
@@ -32,6 +32,11 @@ def check_goal_source(source: str) -> str:
             f"('skewed': p_skewed buffer states, 'prior': VAE prior, 'env': the env's own goals), got {source!r}"
         )
     return source
+
+
+def exploration_wrapper(env: VecEnv) -> ExplorationGoalVecEnv | None:
+    """The :class:`ExplorationGoalVecEnv` (or subclass) in ``env``'s wrapper chain, or None."""
+    return unwrap_vec_wrapper(env, ExplorationGoalVecEnv)
 
 
 class ExplorationGoalVecEnv(VecEnvWrapper):

@@ -36,11 +36,12 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_skewfit.latent import FRAMES_INFO_KEY, is_frame_space, latent_distance_reward
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.vae import ConvVAE, load_vae
 from sb3_skewfit.vec_env.exploration_goal import ExplorationGoalVecEnv, GoalSampler
 
-FRAMES_INFO_KEY = "frames"
+__all__ = ["FRAMES_INFO_KEY", "LatentGoalSampler", "LatentGoalVecEnv", "latent_distance_reward"]
 
 
 class LatentGoalSampler(GoalSampler, Protocol):
@@ -52,12 +53,6 @@ class LatentGoalSampler(GoalSampler, Protocol):
     def has_complete_episode(self) -> bool: ...
 
     def sample_goal_states(self, n: int) -> tuple[np.ndarray, np.ndarray] | None: ...
-
-
-def latent_distance_reward(achieved: np.ndarray, desired: np.ndarray) -> np.ndarray:
-    """r = -||z' - z_g|| over the last axis (Alg. 2 l. 16), float32."""
-    diff = np.asarray(achieved, dtype=np.float32) - np.asarray(desired, dtype=np.float32)
-    return -np.sqrt(np.einsum("...i,...i->...", diff, diff))
 
 
 class LatentGoalVecEnv(ExplorationGoalVecEnv):
@@ -80,6 +75,8 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
     """
 
     sampler: LatentGoalSampler | None
+    #: It sends its frames through ``info[FRAMES_INFO_KEY]`` (:func:`sb3_skewfit.latent.frame_sender`).
+    sends_frames = True
 
     def __init__(
         self,
@@ -103,7 +100,7 @@ class LatentGoalVecEnv(ExplorationGoalVecEnv):
         frame_space = cast(spaces.Box, space.spaces["observation"])
         for key in ("observation", "achieved_goal", "desired_goal"):
             s = space.spaces.get(key, frame_space)
-            if not (isinstance(s, spaces.Box) and s.dtype == np.uint8 and len(s.shape) == 3 and s.shape == frame_space.shape):
+            if not (is_frame_space(s) and s.shape == frame_space.shape):
                 raise ValueError(
                     f"LatentGoalVecEnv needs uint8 HWC frames of one shape for observation/achieved_goal/desired_goal, "
                     f"got {key}={s}: wrap an image goal env (e.g. SkewFit/VisualDoor-v0) without VecTransposeImage"

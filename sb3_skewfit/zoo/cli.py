@@ -213,10 +213,8 @@ def cmd_enjoy(argv: list[str]) -> None:
             import pygame  # noqa: F401  (gymnasium's human rendering draws with it)
         except ImportError:
             raise CLIError("enjoy renders into a pygame window: pip install pygame, or pass --no-render") from None
-    from stable_baselines3.common.vec_env import unwrap_vec_wrapper
-
+    from sb3_skewfit.latent import frame_sender
     from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
-    from sb3_skewfit.vec_env import LatentGoalVecEnv
     from sb3_skewfit.zoo import _zoo_compat
 
     def fix_hyperparams(hyperparams):
@@ -228,7 +226,7 @@ def cmd_enjoy(argv: list[str]) -> None:
     model_paths: list[str] = []
 
     def on_test_env(env):
-        latent = unwrap_vec_wrapper(env, LatentGoalVecEnv)
+        latent = frame_sender(env)
         if latent is not None:
             # The policy acts on latents: encode with the VAE trained alongside it.
             model_path = model_paths[-1] if model_paths else "the model"

@@ -194,7 +194,7 @@ def record_video(
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
-    from sb3_skewfit.buffers.storage import is_frame_space
+    from sb3_skewfit.latent import is_frame_space
 
     if int(n_episodes) < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
