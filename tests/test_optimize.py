@@ -205,7 +205,7 @@ def test_two_searches_share_one_study_in_postgresql(tmp_path, postgres):
 def test_optimize_without_a_postgresql_driver_is_refused_before_it_starts(tmp_path, monkeypatch):
     import importlib.util
 
-    from sb3_skewfit.cli import CLIError, _check_optimize_dependencies
+    from sb3_skewfit.zoo.cli import CLIError, _check_optimize_dependencies
 
     real = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "psycopg" else real(name, *a))
