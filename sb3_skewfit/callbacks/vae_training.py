@@ -21,9 +21,9 @@ Who owns the VAE:
   exist before SB3 builds the policy. The callback trains that same object: a ``vae`` given to
   the callback replaces the wrapper's (``use_vae``), a ``load_path`` checkpoint is loaded into
   the wrapper's own VAE (evaluation envs that share it stay linked) and the optimizer is rebuilt
-  over its parameters. The buffer (``stores_env_frames``) trains it on its stored frames, and
-  its refresh re-encodes every stored frame; the wrapper then re-encodes its current frames and
-  goals.
+  over its parameters. It trains it on the frames the buffer stores (a buffer with
+  ``stores_env_frames``), whose refresh re-encodes every stored frame; the wrapper then
+  re-encodes its current frames and goals.
 
 The callback asks the buffer and the env what it needs (``stores_env_frames``,
 ``density_inputs_name``, ``density_diagnostics``, ``skews``; :func:`~sb3_skewfit.latent.frame_sender`,
