@@ -146,7 +146,7 @@ def remove_leftovers(folder: str) -> list[tuple[str, int]]:
             if not entry.is_file() or (match is None and not entry.name.endswith(".tmp")):
                 continue
             pid = int(match.group(1)) if match and match.group(1) else None
-            if pid is not None and _running(pid):
+            if pid is not None and process_alive(pid):
                 continue
             try:
                 size = entry.stat().st_size
@@ -157,11 +157,16 @@ def remove_leftovers(folder: str) -> list[tuple[str, int]]:
     return removed
 
 
-def _running(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this host (a zombie, killed but not yet reaped, does not)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
     except PermissionError:
         return True
-    return True
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True

@@ -17,7 +17,7 @@ from dataclasses import asdict
 from typing import Any
 
 from sb3_skewfit.callbacks.checkpoint_sets import atomic_write
-from sb3_skewfit.zoo.resume import resolve_resume
+from sb3_skewfit.zoo.resume import process_alive, resolve_resume
 from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep
 
 LOCK_NAME = ".lock"
@@ -29,20 +29,6 @@ LOCK_STALE_S = 120.0
 
 
 # ---------------------------------------------------------------------------------------- locks
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:  # a killed process not yet reaped by its new parent is a zombie: dead
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
-    except (OSError, IndexError):
-        return True
-
-
 def _lock_is_stale(path: str) -> bool:
     try:
         with open(path) as f:
@@ -53,7 +39,7 @@ def _lock_is_stale(path: str) -> bool:
     except (OSError, ValueError):
         return time.time() - os.path.getmtime(path) > LOCK_STALE_S if os.path.exists(path) else True
     if holder.get("host") == socket.gethostname():
-        return not any(_process_alive(int(p)) for p in holder.get("pids", []))
+        return not any(process_alive(int(p)) for p in holder.get("pids", []))
     return age > LOCK_STALE_S
 
 
