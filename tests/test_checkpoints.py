@@ -77,10 +77,24 @@ def _copy_run(run_dir, folder):
     return folder
 
 
+def test_a_sweep_resumes_from_a_final_save_newer_than_its_sets(run_dir, tmp_path):
+    from sb3_skewfit.zoo.sweep import newest_checkpoint
+
+    (tmp_path / "run" / "logs" / "sac").mkdir(parents=True)
+    folder = _copy_run(run_dir, tmp_path / "run" / "logs" / "sac" / "SkewFit-FourRooms-v0_1")
+    # A tie at 600 steps: the checkpoint set.
+    assert newest_checkpoint(str(tmp_path / "run"), "sac") == (str(folder / "rl_model_600_steps.zip"), 600)
+    marker = folder / "SkewFit-FourRooms-v0.complete"
+    marker.write_text(json.dumps({**json.loads(marker.read_text()), "num_timesteps": 620}))  # SIGTERM at 620
+    assert newest_checkpoint(str(tmp_path / "run"), "sac") == (str(folder / "SkewFit-FourRooms-v0.zip"), 620)
+    (folder / "replay_buffer.pkl").write_bytes(b"")  # a final save that does not open: the set again
+    assert newest_checkpoint(str(tmp_path / "run"), "sac") == (str(folder / "rl_model_600_steps.zip"), 600)
+
+
 def test_resume_takes_the_newest_complete_save_final_or_set(run_dir, tmp_path):
     folder = _copy_run(run_dir, tmp_path / "copy")
     final, marker = str(folder / "SkewFit-FourRooms-v0.zip"), folder / "SkewFit-FourRooms-v0.complete"
-    # A tie (both at 600 steps): the checkpoint set; without final=True (the sweep's use) always a set.
+    # A tie (both at 600 steps): the checkpoint set; without final=True always a set.
     assert resolve_resume(str(folder), final=True)[0] == str(folder / "rl_model_600_steps.zip")
     data = json.loads(marker.read_text())
     marker.write_text(json.dumps({**data, "num_timesteps": 620}))  # as a save after SIGTERM at 620 steps

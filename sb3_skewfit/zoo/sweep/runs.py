@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from typing import Any
 
-from sb3_skewfit.callbacks.checkpoint_sets import atomic_write
+from sb3_skewfit.callbacks.checkpoint_sets import atomic_write, final_save
 from sb3_skewfit.zoo.resume import process_alive, resolve_resume
 from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep
 
@@ -90,16 +90,19 @@ def experiment_folders(run_dir: str, algo: str) -> list[str]:
 
 
 def newest_checkpoint(run_dir: str, algo: str) -> tuple[str, int] | None:
-    """The model of the newest complete, readable checkpoint set of a run and its step count."""
+    """The model of the newest complete, readable save of a run, checkpoint set or final save (the
+    save of a training stopped by SIGTERM between two sets), and its step count."""
     best: tuple[str, int] | None = None
     for folder in experiment_folders(run_dir, algo):
         try:
-            model, _ = resolve_resume(folder)
+            model, _ = resolve_resume(folder, final=True)
         except ValueError:
             continue
         match = re.search(r"_(\d+)_steps\.zip$", model)
-        if match and (best is None or int(match.group(1)) >= best[1]):
-            best = (model, int(match.group(1)))
+        final = final_save(folder)
+        steps = int(match.group(1)) if match else (final[0] if final and final[1]["model"] == model else None)
+        if steps is not None and (best is None or steps >= best[1]):
+            best = (model, steps)
     return best
 
 
