@@ -26,6 +26,7 @@ from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
+from test_buffer import fill  # the same random rollout into several buffers
 
 from sb3_skewfit.buffers import SkewFitReplayBuffer
 
@@ -323,24 +324,6 @@ def test_performance_her(n_bits):
 
 
 # ------------------------------------------------------------------ exact equivalence
-def fill(buffers, venv, n_steps, seed=0):
-    """Roll out random actions and add the same transitions to every buffer."""
-    rng = np.random.default_rng(seed)
-    venv.seed(seed)
-    obs = venv.reset()
-    for _ in range(n_steps):
-        actions = rng.uniform(-1, 1, size=(venv.num_envs, 4)).astype(np.float32)
-        next_obs, rewards, dones, infos = venv.step(actions)
-        real_next = {k: v.copy() for k, v in next_obs.items()}
-        for i, done in enumerate(dones):
-            if done:
-                for k in real_next:
-                    real_next[k][i] = infos[i]["terminal_observation"][k]
-        for buffer in buffers:
-            buffer.add(obs, real_next, actions, rewards, dones, infos)
-        obs = next_obs
-
-
 def assert_same_samples(her, skew, batch_size, n_seeds=3):
     for seed in range(n_seeds):
         np.random.seed(seed)
