@@ -101,5 +101,11 @@ def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     part = report(first_two, table="results_seeds_0-1.md")
     assert part["table"].endswith("results_seeds_0-1.md") and open(paths["table"]).read() == table
     assert f"| {env} | sac default | -2 | 2 of 2 | {format_summary(seed_summary([0.75, 0.5]))} |" in open(part["table"]).read()
+    # ... with its own evaluations and curves: the full table's are left as they were.
+    assert part["json"].endswith("results_seeds_0-1_evaluations.json") and part["curves_success_rate"].endswith(
+        "results_seeds_0-1_curves_success_rate.png"
+    )
+    assert {r["seed"] for r in json.loads(open(part["json"]).read())} == {0, 1}
+    assert {r["seed"] for r in json.loads(open(paths["json"]).read())} == {0, 1, 2}
     later = Sweep(out=str(out), envs=[env], variants=[None, "her"], seeds=[5, 6], n_timesteps=100)
     assert "No run of seeds 5, 6 has finished yet." in open(report(later, table="later.md")["table"]).read()

@@ -153,6 +153,8 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     """Write ``<out>/report/``: the raw data of every finished run (:func:`export_raw`),
     evaluations.csv/.json, curves_<metric>.png, the table ``table`` (results.md; a sweep
     restricted to some seeds may name its own) and its comparisons (JSON); return the paths.
+    A table of another name gets its own evaluations and curves (``<stem>_evaluations.csv``,
+    ``<stem>_curves_<metric>.png``), so one report per set of seeds leaves the others' intact.
 
     The table is built from the exported raw files alone, so a committed report folder rebuilds
     it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone.
@@ -165,9 +167,11 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     export_raw(sweep)
     run_results = read_exported(sweep)
     rows = list(iter_evaluation_rows(sweep, run_results))
+    stem = os.path.splitext(table)[0]
+    prefix = "" if stem == "results" else f"{stem}_"
     paths = {
-        "csv": os.path.join(folder, "evaluations.csv"),
-        "json": os.path.join(folder, "evaluations.json"),
+        "csv": os.path.join(folder, f"{prefix}evaluations.csv"),
+        "json": os.path.join(folder, f"{prefix}evaluations.json"),
         "table": os.path.join(folder, table),
     }
     columns = ["run_id", "algo", "env", "variant", "override", "alpha", "seed", "step", "metric", "value", "finished"]
@@ -178,7 +182,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     with open(paths["json"], "w") as f:
         json.dump(rows, f, indent=1)
     for metric in sorted({r["metric"] for r in rows} - {"reward"}):
-        paths[f"curves_{metric}"] = _plot_curves(rows, metric, os.path.join(folder, f"curves_{metric}.png"))
+        paths[f"curves_{metric}"] = _plot_curves(rows, metric, os.path.join(folder, f"{prefix}curves_{metric}.png"))
 
     # Finished runs report the steps they were trained to (a sweep extended with -n has several).
     steps = sorted({result_steps(r) for r in run_results.values() if r is not None} or {sweep.n_timesteps})
@@ -217,7 +221,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     lines += _comparison_lines(finals, metrics)
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
-    paths["comparisons"] = os.path.join(folder, os.path.splitext(table)[0] + "_comparisons.json")
+    paths["comparisons"] = os.path.join(folder, f"{stem}_comparisons.json")
     with open(paths["comparisons"], "w") as f:
         json.dump(_comparisons(finals, metrics), f, indent=1)
     return paths
