@@ -2,6 +2,7 @@
 
 import json
 import math
+import os
 import shutil
 
 import numpy as np
@@ -109,3 +110,29 @@ def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     assert {r["seed"] for r in json.loads(open(paths["json"]).read())} == {0, 1, 2}
     later = Sweep(out=str(out), envs=[env], variants=[None, "her"], seeds=[5, 6], n_timesteps=100)
     assert "No run of seeds 5, 6 has finished yet." in open(report(later, table="later.md")["table"]).read()
+
+
+def test_a_committed_report_lets_a_fresh_sweep_folder_go_on_with_the_runs_it_lacks(tmp_path, monkeypatch, capsys):
+    """On another machine the run folders are gone: a sweep folder holding only a copy of the
+    committed report trains none of the runs exported there, and its report keeps them."""
+    from sb3_skewfit.zoo.sweep import execute_run, main
+
+    env = "SkewFit/FourRooms-v0"
+    first = tmp_path / "first"
+    sweep = Sweep(out=str(first), envs=[env], variants=[None], seeds=[0, 1], n_timesteps=100)
+    done, missing = sweep.runs()
+    _fake_run(first, done.run_id, env, 0, [1, 0, 1, 1], -2.0)
+    report(sweep)
+    fresh = tmp_path / "fresh"
+    shutil.copytree(first / "report", fresh / "report")
+    trained = []
+    monkeypatch.setattr("subprocess.Popen", lambda cmd, **kw: trained.append(cmd) or pytest.fail("trained a done run"))
+    outcome = execute_run(done, str(fresh))
+    assert outcome["status"] == "skipped" and outcome["result"]["final"]["success_rate"] == 0.75 and not trained
+    assert not (fresh / "runs").exists()
+    main(["--out", str(fresh), "--envs", env, "--variants", "default", "--seeds", "0", "1", "-n", "100", "--dry-run"])
+    listed = capsys.readouterr().out
+    assert f"{done.run_id}: done (in the report's raw data)" in listed and f"{missing.run_id}: to run" in listed
+    again = report(Sweep(out=str(fresh), envs=[env], variants=[None], seeds=[0, 1], n_timesteps=100))
+    assert "| 1 of 2 |" in open(again["table"]).read()
+    assert missing.run_id not in os.listdir(fresh / "report" / "runs")

@@ -52,6 +52,7 @@ from sb3_skewfit.zoo.sweep.runs import (
     RunLock,
     execute_run,
     newest_checkpoint,
+    read_finished,
     read_result,
     result_steps,
     run_local,
@@ -68,6 +69,7 @@ __all__ = [
     "execute_run",
     "main",
     "newest_checkpoint",
+    "read_finished",
     "read_result",
     "report",
     "result_steps",
@@ -135,6 +137,8 @@ def main(argv: list[str] | None = None) -> None:
             result = read_result(run_dir)
             if result is not None and result_steps(result) < spec.n_timesteps:
                 state = f"done at {result_steps(result)} steps: extended to {spec.n_timesteps}"
+            elif result is None and read_finished(sweep.out, spec) is not None:
+                state = "done (in the report's raw data)"
             else:
                 state = "done" if result else ("started" if os.path.isdir(run_dir) else "to run")
             print(f"{spec.run_id}: {state}")

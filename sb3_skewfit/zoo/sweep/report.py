@@ -17,6 +17,7 @@ from sb3_skewfit.zoo.sweep.runs import (
     RESULT_NAME,
     config_alpha,
     experiment_folders,
+    exported_run_dir,
     read_result,
     result_steps,
     run_evaluations,
@@ -76,7 +77,7 @@ def export_raw(sweep: Sweep) -> dict[str, str]:
     exported: dict[str, str] = {}
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
-        target = os.path.join(sweep.out, "report", "runs", spec.run_id)
+        target = exported_run_dir(sweep.out, spec.run_id)
         result = read_result(run_dir)
         if result is None:
             if os.path.isfile(os.path.join(target, RESULT_NAME)):
@@ -130,7 +131,7 @@ def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     """Run id -> its exported ``result.json`` (:func:`export_raw`), None where there is none."""
     out: dict[str, dict[str, Any] | None] = {}
     for spec in sweep.runs():
-        path = os.path.join(sweep.out, "report", "runs", spec.run_id, RESULT_NAME)
+        path = os.path.join(exported_run_dir(sweep.out, spec.run_id), RESULT_NAME)
         if os.path.isfile(path):
             with open(path) as f:
                 out[spec.run_id] = json.load(f)

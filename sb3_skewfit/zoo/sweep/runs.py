@@ -157,6 +157,19 @@ def read_done_result(run_dir: str, n_timesteps: int) -> dict[str, Any] | None:
     return done if done is not None and result_steps(done) >= n_timesteps else None
 
 
+def exported_run_dir(out: str, run_id: str) -> str:
+    """Where ``sweep --report`` exports a finished run's raw data: ``<out>/report/runs/<run id>``."""
+    return os.path.join(out, "report", "runs", run_id)
+
+
+def read_finished(out: str, spec: RunSpec) -> dict[str, Any] | None:
+    """The run's result if it finished at ``spec.n_timesteps`` or more, in its run folder or, where
+    that is gone, in the report's exported raw data: a committed report copied into a fresh sweep
+    folder (``cp -r <committed>/report <out>/``) lets another machine go on with the runs it lacks."""
+    done = read_done_result(os.path.join(out, "runs", spec.run_id), spec.n_timesteps)
+    return done if done is not None else read_done_result(exported_run_dir(out, spec.run_id), spec.n_timesteps)
+
+
 def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: float = LOCK_REFRESH_S) -> dict[str, Any]:
     """Train one run to its ``n_timesteps`` (resuming it if it was interrupted) and write ``result.json``.
 
@@ -168,10 +181,10 @@ def execute_run(spec: RunSpec, out: str, wait_for_lock: bool = False, poll_s: fl
     Raises ``RuntimeError`` if the training fails.
     """
     run_dir = os.path.join(out, "runs", spec.run_id)
-    os.makedirs(run_dir, exist_ok=True)
-    done = read_done_result(run_dir, spec.n_timesteps)
+    done = read_finished(out, spec)
     if done is not None:
         return {"status": "skipped", "run_id": spec.run_id, "result": done}
+    os.makedirs(run_dir, exist_ok=True)
     lock = RunLock(run_dir)
     while not lock.acquire():
         if not wait_for_lock:
