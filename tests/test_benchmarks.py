@@ -14,7 +14,13 @@ from pathlib import Path
 import pytest
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
-SCRIPTS = sorted(p for p in BENCHMARKS.glob("*.py") if not p.name.startswith("_"))
+KINDS = ("perf", "paper", "analysis")
+# Every script: benchmarks/<kind>/*.py, and those not yet in a folder of their kind (benchmarks/*.py).
+SCRIPTS = sorted(
+    p
+    for p in [*BENCHMARKS.glob("*.py"), *(q for k in KINDS for q in (BENCHMARKS / k).glob("*.py"))]
+    if not p.name.startswith("_")
+)
 
 
 def package_imports(path: Path) -> list[tuple[str, str | None, int]]:
@@ -32,7 +38,7 @@ def test_there_are_benchmarks():
     assert len(SCRIPTS) >= 20 and all(p.name.startswith(("bench_", "four_rooms_")) for p in SCRIPTS)
 
 
-@pytest.mark.parametrize("path", SCRIPTS, ids=[p.name for p in SCRIPTS])
+@pytest.mark.parametrize("path", SCRIPTS, ids=[str(p.relative_to(BENCHMARKS)) for p in SCRIPTS])
 def test_benchmark_imports_resolve(path):
     missing = []
     for module, name, line in package_imports(path):
@@ -49,8 +55,10 @@ def test_benchmark_imports_resolve(path):
     assert not missing, f"{path.name} imports what the package no longer has: {missing}"
 
 
-@pytest.mark.parametrize("path", SCRIPTS, ids=[p.name for p in SCRIPTS])
+@pytest.mark.parametrize("path", SCRIPTS, ids=[str(p.relative_to(BENCHMARKS)) for p in SCRIPTS])
 def test_benchmark_help_runs(path):
-    result = subprocess.run([sys.executable, str(path), "--help"], cwd=BENCHMARKS, capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, str(path), "--help"], cwd=BENCHMARKS.parent, capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr[-2000:]
     assert "usage" in result.stdout.lower()

@@ -5,7 +5,7 @@
 2. Refresh: ``SkewFitReplayBuffer.refresh`` with an ``MlpVAE`` (App. C.2 sizes, IWAE, N = 10) over
    1e5 stored Four Rooms states, in states per second.
 
-Usage: python benchmarks/bench_skew.py [--slots 1000000] [--states 100000] [--threads 2]
+Usage: python benchmarks/perf/bench_skew.py [--slots 1000000] [--states 100000] [--threads 2]
 """
 
 from __future__ import annotations

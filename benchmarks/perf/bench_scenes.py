@@ -9,8 +9,8 @@ Measures, for each registered image goal env:
 
 Prints a markdown table. Example::
 
-    python benchmarks/bench_scenes.py --steps 2000 --contact-sheet docs/contact_sheet.png
-    python benchmarks/bench_scenes.py --no-bench --contact-sheet docs/contact_sheet.png  # sheet only
+    python benchmarks/perf/bench_scenes.py --steps 2000 --contact-sheet docs/contact_sheet.png
+    python benchmarks/perf/bench_scenes.py --no-bench --contact-sheet docs/contact_sheet.png  # sheet only
 """
 
 from __future__ import annotations

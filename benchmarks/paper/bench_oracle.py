@@ -6,7 +6,7 @@ for alpha in {-1, -0.5, 0}; optionally alpha = -1 again with the weight-truncati
 normalised entropies (generated goals / reached states / whole buffer) per iteration for each
 run, and writes the JSON and PNG to benchmarks/results/.
 
-    python benchmarks/bench_oracle.py --iterations 50 --jobs 2 --stabilised-ratio 100
+    python benchmarks/paper/bench_oracle.py --iterations 50 --jobs 2 --stabilised-ratio 100
 
 Runs are independent processes (``--jobs``), one torch thread each.
 """
@@ -42,7 +42,7 @@ class BenchConfig:
     """further seeds for alpha = -1 without the stabiliser (seed sensitivity)"""
     jobs: int = 1
     """runs in parallel (processes, one torch thread each)"""
-    output_dir: str = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+    output_dir: str = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results")
     """where oracle_four_rooms.json / .png go"""
     table_every: int = 5
     """print every n-th iteration in the table (and the last one)"""

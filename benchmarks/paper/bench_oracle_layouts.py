@@ -9,7 +9,7 @@ process holds (``.lock``) is skipped. The report is a markdown table of the norm
 per run (maximum over the iterations and mean of the last 5) against the targets, and a PNG of the
 curves.
 
-    python benchmarks/bench_oracle_layouts.py --seeds 0 1 2 3 4 --layouts four_rooms u_shape serpentine --jobs 2
+    python benchmarks/paper/bench_oracle_layouts.py --seeds 0 1 2 3 4 --layouts four_rooms u_shape serpentine --jobs 2
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ import numpy as np
 from sb3_skewfit.oracle import OracleConfig, run_oracle
 from sb3_skewfit.zoo.sweep import RunLock
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 REACH = 0.9  # target: goal entropy reached by alpha = -1

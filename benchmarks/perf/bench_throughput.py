@@ -16,7 +16,7 @@ batch 128, 1 gradient step per step), the same ``--steps`` and ``--learning-star
 Skew-Fit's overhead is (t_skewfit - t_her) / t_her; the callback's own VAE training and refresh
 times are reported beside it.
 
-Usage: python benchmarks/bench_throughput.py [--steps 3000] [--learning-starts 500] [--out FILE [--append]]
+Usage: python benchmarks/perf/bench_throughput.py [--steps 3000] [--learning-starts 500] [--out FILE [--append]]
 """
 
 from __future__ import annotations
@@ -24,9 +24,12 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 ENV_ID = "SkewFit/VisualDoor-v0"

@@ -22,8 +22,8 @@ IWAE with ``--eval-samples`` latents, in nats per image under the ConvVAE's Gaus
 normalised pixel space (the paper's NLL is a different pixel likelihood and scale: compare the
 ordering, not the value).
 
-Usage: python benchmarks/bench_vae_skew_dataset.py table1 [--batches 1500] [--seeds 0 1] [--alpha -0.5]
-       python benchmarks/bench_vae_skew_dataset.py fig11 [--alphas -0.25 -0.5 -1 -1.5 -2]
+Usage: python benchmarks/paper/bench_vae_skew_dataset.py table1 [--batches 1500] [--seeds 0 1] [--alpha -0.5]
+       python benchmarks/paper/bench_vae_skew_dataset.py fig11 [--alphas -0.25 -0.5 -1 -1.5 -2]
 """
 
 from __future__ import annotations
@@ -39,8 +39,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import torch as th
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
+
+RESULTS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "results")  # benchmarks/results
+IMAGES = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "docs", "images")
 
 OPEN_ANGLE = 0.05  # rad: a frame shows an open door above this
 
@@ -224,7 +227,7 @@ def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) 
 def table1(args) -> list[str]:
     data = datasets(args.imbalanced, args.uniform, args.test, seed=0, open_fraction=args.open_fraction)
     suffix = "" if args.open_fraction is None else f"_open{args.open_fraction:g}"
-    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", f"vae_skew_table1{suffix}.json")
+    json_path = os.path.join(RESULTS, f"vae_skew_table1{suffix}.json")
     kept = []  # runs of other methods from an earlier invocation with the same settings
     if os.path.isfile(json_path):
         with open(json_path) as f:
@@ -280,7 +283,7 @@ def table1(args) -> list[str]:
             f"| {TABLE1[key][0]} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
             f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |"
         )
-    grid_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_goal_samples.png")
+    grid_path = os.path.join(IMAGES, "vae_skew_goal_samples.png")
     # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
     samples_path = json_path.replace(".json", "_samples.npz")
     samples = dict(np.load(samples_path)) if kept and os.path.isfile(samples_path) else {}
@@ -293,7 +296,7 @@ def table1(args) -> list[str]:
     lines += [
         "",
         f"![Goal samples of seed {args.seeds[0]}, one row per VAE: {'; '.join(TABLE1[k][0] for k in shown)}]"
-        "(../docs/vae_skew_goal_samples.png)",
+        "(../../docs/images/vae_skew_goal_samples.png)",
         "",
     ]
     with open(json_path, "w") as f:
@@ -380,10 +383,10 @@ def fig11(args) -> list[str]:
             f"{r['alpha'] if r['method'] != 'mle' else '-'} | {r['grad_variance']:.3g} | {ratio:.3g} | "
             f"{r['max_weight_ratio']:.3g} |"
         )
-    figure = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "docs", "vae_skew_fig11.png")
+    figure = os.path.join(IMAGES, "vae_skew_fig11.png")
     plot_fig11(results, figure)
-    lines += ["", "![Gradient variance against alpha](../docs/vae_skew_fig11.png)", ""]
-    json_path = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results", "vae_skew_fig11.json")
+    lines += ["", "![Gradient variance against alpha](../../docs/images/vae_skew_fig11.png)", ""]
+    json_path = os.path.join(RESULTS, "vae_skew_fig11.json")
     with open(json_path, "w") as f:
         json.dump({"args": vars(args), "results": results}, f, indent=1)
     return lines

@@ -14,7 +14,7 @@ random actions (reset-free, so the door opens and closes), once per setting, and
 A setting is ``REDUCTION:BETA``: ``mean`` is the 2019 code's per-pixel mean squared error,
 ``sum`` the identity-variance Gaussian NLL of App. C.5 (0.5 x the squared error summed over pixels).
 
-Usage: python benchmarks/bench_vae_latents.py [--frames 3000] [--batches 2000]
+Usage: python benchmarks/paper/bench_vae_latents.py [--frames 3000] [--batches 2000]
     [--settings mean:20 sum:20 sum:1 sum:0.2] [--out FILE [--append]]
 """
 
@@ -23,10 +23,13 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 
 import numpy as np
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 STATE_NAMES = ("hand x", "hand y", "hand z", "door angle")

@@ -16,17 +16,20 @@ them with uniform noise of +-8 grey levels (every stored frame distinct, its tru
 episodes of 100 steps. The VAE is a ConvVAE trained ``--train-batches`` batches of 64 on the
 rendered frames, so that log q separates common from rare states.
 
-Usage: python benchmarks/bench_refresh_candidates.py --sizes 10000 50000 100000 --candidates 5000 10000 20000
+Usage: python benchmarks/perf/bench_refresh_candidates.py --sizes 10000 50000 100000 --candidates 5000 10000 20000
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
 from bench_refresh import EP_LEN, train_vae
 

@@ -14,16 +14,20 @@ at ``--steps-per-s`` plus the refresh itself (pixels: C.5 schedule 1's 500 steps
 steps/s measured at Table 2's settings with one thread; states: sac.yml's Four Rooms schedule, 1000
 steps at 45 steps/s; docs/measurements.md).
 
-Usage: python benchmarks/bench_diagnostics_cost.py [--frames 100000] [--repeats 3] [--out FILE [--append]]
+Usage: python benchmarks/perf/bench_diagnostics_cost.py [--frames 100000] [--repeats 3] [--out FILE [--append]]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import sys
 import time
 
 import numpy as np
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
 from bench_refresh import fill_buffer, real_frames
 

@@ -4,7 +4,7 @@ Reads the raw data of a sweep report (``<out>/report/runs/<run id>/result.json``
 evaluation's goals and per-episode successes) and draws, for one seed, each arm's 100 evaluation
 goals over the walls: green reached, red missed; the star is the start.
 
-Usage: python benchmarks/four_rooms_goal_grid.py docs/results/four_rooms --seed 0
+Usage: python benchmarks/analysis/four_rooms_goal_grid.py docs/results/four_rooms --seed 0
 """
 
 from __future__ import annotations

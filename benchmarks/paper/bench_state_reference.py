@@ -20,11 +20,11 @@ goal's height above the table: on the ground, and the air goals in three bands. 
 prints the episodes, the mean and median distance, the misses (over twice the 0.01 m target), the
 share of episodes that end with the cube held, and the mean error of the cube's final height.
 
-Usage: python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references \\
+Usage: python benchmarks/paper/bench_state_reference.py --sweep logs/sweeps/state_references \\
     --runs sac_SkewFit-Door-v0_her_default_seed0 sac_SkewFit-Pusher-v0_her_default_seed0 \\
     --episodes 4 --out docs/state_references.png
-       python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_references --steps-to-target
-       python benchmarks/bench_state_reference.py --sweep logs/sweeps/state_skewfit_long --by-goal-height \\
+       python benchmarks/paper/bench_state_reference.py --sweep logs/sweeps/state_references --steps-to-target
+       python benchmarks/paper/bench_state_reference.py --sweep logs/sweeps/state_skewfit_long --by-goal-height \\
     --runs sac_SkewFit-Pickup-v0_default_default_seed0 --episodes 100
 """
 

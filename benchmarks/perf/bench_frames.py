@@ -11,7 +11,7 @@ which keeps the fill fast; pass ``--real-steps`` equal to ``--size`` for real fr
 Reported per buffer: bytes of all its numpy arrays per transition slot, process RSS after imports
 and env creation, after the fill, the difference, peak RSS, and the time of one 256-sample batch.
 
-Usage: python benchmarks/bench_frames.py [--size 100000] [--real-steps 2000] [--env SkewFit/VisualDoor-v0]
+Usage: python benchmarks/perf/bench_frames.py [--size 100000] [--real-steps 2000] [--env SkewFit/VisualDoor-v0]
     [--out benchmarks/RESULTS_frames.md [--append]]
 """
 
@@ -28,6 +28,8 @@ import time
 from typing import Any
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
 
 

@@ -23,8 +23,8 @@ At every VAE update it records what the buffer logs as ``skew/*`` and ``goals/*`
 
 (The grid entropies exist for Four Rooms only: a latent task has no grid.)
 
-Usage: python benchmarks/bench_skew_stability.py --steps 8000 --seeds 0 1 --jobs 2
-       python benchmarks/bench_skew_stability.py --task visual_door --steps 5000 --seeds 0 --jobs 2
+Usage: python benchmarks/analysis/bench_skew_stability.py --steps 8000 --seeds 0 1 --jobs 2
+       python benchmarks/analysis/bench_skew_stability.py --task visual_door --steps 5000 --seeds 0 --jobs 2
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ position), their normalised histogram entropy over the goal box (1 = uniform; 20
 coordinate), and for the door the fraction of goals showing an open door (> 0.05 rad). The PNG has
 a row of exploration goals per run, then a row of q_phi^G samples where those differ.
 
-Usage: python benchmarks/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
+Usage: python benchmarks/paper/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
     --runs sac_SkewFit-VisualDoor-v0_rig_default_seed0 sac_SkewFit-VisualDoor-v0_default_default_seed0 \\
     --out-png docs/visual_door_goal_proposals.png
 """
@@ -32,7 +32,7 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 from bench_vae_skew_dataset import nearest_angles
 

@@ -13,14 +13,16 @@ Three costs of one update, per torch thread count, side by side in one run:
   gradients of every linear layer that the lean update runs), each shape timed with ``torch.mm``
   on this CPU and summed: a floor no implementation of these networks goes below in float32.
 
-Usage: python benchmarks/bench_sac_update.py [--threads 1 2] [--updates 100] [--out FILE [--append]]
+Usage: python benchmarks/perf/bench_sac_update.py [--threads 1 2] [--updates 100] [--out FILE [--append]]
 """
 
 from __future__ import annotations
 
 import argparse
 import copy
+import os
 import platform
+import sys
 import time
 from collections import Counter
 from typing import Any
@@ -28,6 +30,8 @@ from typing import Any
 import numpy as np
 import torch as th
 import torch.nn.functional as F
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
 from _timing import CallTimer, seconds_per_call
 

@@ -15,7 +15,7 @@ Settings: IWAE (App. C.1) with N = 1, 10, 100; the 2019 code's mean of log-weigh
 with N = 10; and the mean of k independent IWAE N = 10 estimates (a running mean over k refreshes
 of a VAE that did not change).
 
-Usage: python benchmarks/bench_estimator_noise.py --runs benchmarks/results/four_rooms_rl/skewfit/seed2 ...
+Usage: python benchmarks/analysis/bench_estimator_noise.py --runs benchmarks/results/four_rooms_rl/skewfit/seed2 ...
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ import time
 import numpy as np
 import torch
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 SETTINGS = [("iwae", 1, 1), ("iwae", 10, 1), ("iwae", 100, 1), ("elbo", 10, 1), ("iwae", 10, 4)]

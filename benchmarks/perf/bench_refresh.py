@@ -16,7 +16,7 @@ uniform noise of +-8 grey levels so that every stored frame is distinct; episode
 one goal frame per episode. The VAE is an untrained ConvVAE (latent 16): its cost does not depend
 on its weights.
 
-Usage: python benchmarks/bench_refresh.py [--frames 5000] [--n-samples 10] [--repeats 2]
+Usage: python benchmarks/perf/bench_refresh.py [--frames 5000] [--n-samples 10] [--repeats 2]
     [--out benchmarks/RESULTS_visual.md [--append]]
 """
 
@@ -27,10 +27,13 @@ import copy
 import math
 import os
 import platform
+import sys
 import time
 
 import numpy as np
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 EP_LEN = 100

@@ -13,7 +13,7 @@ each it reports
 - the spread of log q over the states (min, 1st percentile, median, max), which shows the outliers
   that a p_skewed with ESS ~1 is made of.
 
-Usage: python benchmarks/bench_skew_truncation.py --runs logs/sweeps/state_references/runs/RUN_ID ...
+Usage: python benchmarks/analysis/bench_skew_truncation.py --runs logs/sweeps/state_references/runs/RUN_ID ...
 [--alphas -1 -2] [--ratios none 100 30 10]
 """
 
@@ -26,7 +26,7 @@ import sys
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
 
