@@ -1,7 +1,8 @@
 """Where does the Monte-Carlo noise of p_skewed come from? The log q estimator for a fixed VAE.
 
-Takes the VAE and the replay buffer a finished Four Rooms run saved (``bench_four_rooms_rl.py``:
-``<run>/vae.pt`` and ``<run>/replay_buffer.pkl``) and, on a random subset of the stored states,
+Takes the VAE and the replay buffer a finished Four Rooms run saved (a sweep run folder,
+``logs/sweeps/NAME/runs/RUN_ID`` of ``sb3_skewfit sweep sweeps/four_rooms.yml``, or any rl_zoo3 run
+folder with ``vae.pt`` and ``replay_buffer.pkl``) and, on a random subset of the stored states,
 estimates log q twice, independently, with each estimator setting. For each it reports
 
 - ``tv``: total variation between p_skewed (alpha = -1, Eq. 3) under the two estimates (what the
@@ -15,7 +16,7 @@ Settings: IWAE (App. C.1) with N = 1, 10, 100; the 2019 code's mean of log-weigh
 with N = 10; and the mean of k independent IWAE N = 10 estimates (a running mean over k refreshes
 of a VAE that did not change).
 
-Usage: python benchmarks/analysis/bench_estimator_noise.py --runs benchmarks/results/four_rooms_rl/skewfit/seed2 ...
+Usage: python benchmarks/analysis/bench_estimator_noise.py --runs logs/sweeps/four_rooms/runs/RUN_ID ... [--states 4096]
 """
 
 from __future__ import annotations
@@ -39,8 +40,15 @@ def load_run(folder: str):
     from stable_baselines3.common.save_util import load_from_pkl
 
     from sb3_skewfit.vae import load_vae
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders
 
-    run = sorted(glob.glob(os.path.join(folder, "sac", "*")))[-1] if os.path.isdir(os.path.join(folder, "sac")) else folder
+    # A sweep run folder (its newest attempt), an rl_zoo3 log folder (its newest run) or a run folder.
+    if experiment_folders(folder, "sac"):
+        run = experiment_folders(folder, "sac")[-1]
+    elif os.path.isdir(os.path.join(folder, "sac")):
+        run = sorted(glob.glob(os.path.join(folder, "sac", "*_[0-9]*")), key=lambda d: int(d.rsplit("_", 1)[1]))[-1]
+    else:
+        run = folder
     vae, _ = load_vae(os.path.join(run, "vae.pt"))
     buffer = load_from_pkl(os.path.join(run, "replay_buffer.pkl"))
     n = buffer.buffer_size if buffer.full else buffer.pos
