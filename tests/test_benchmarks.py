@@ -1,26 +1,85 @@
 """The benchmark scripts stay runnable: a rename in the package cannot break one silently.
 
-The cheapest form of each is its ``--help`` (the script and its top-level imports load); and every
-``from sb3_skewfit... import name`` anywhere in a script, inside its functions included, still
-names something that exists.
+Every script (``benchmarks/<kind>/*.py``, and those still at ``benchmarks/``) shows its ``--help``
+(the script and its top-level imports load, its parser builds), and every ``from sb3_skewfit...
+import name`` anywhere in it, inside its functions included, still names something that exists.
+The perf/ and analysis/ scripts also run for real in their cheapest form, tiny sizes given by their
+own flags, with one thread: seconds each; the heavier ones are marked slow. The analysis scripts
+read a finished run: a tiny Four Rooms sweep made once for all of them.
 """
 
 import ast
 import importlib
+import json
+import os
+import shlex
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import yaml
 
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
 KINDS = ("perf", "paper", "analysis")
-# Every script: benchmarks/<kind>/*.py, and those not yet in a folder of their kind (benchmarks/*.py).
 SCRIPTS = sorted(
     p
-    for p in [*BENCHMARKS.glob("*.py"), *(q for k in KINDS for q in (BENCHMARKS / k).glob("*.py"))]
+    for p in [*BENCHMARKS.glob("*.py"), *(q for kind in KINDS for q in (BENCHMARKS / kind).glob("*.py"))]
     if not p.name.startswith("_")
 )
+IDS = [p.relative_to(BENCHMARKS).as_posix() for p in SCRIPTS]
+ENV = dict(os.environ, OMP_NUM_THREADS="1", MUJOCO_GL="egl", PYTHONWARNINGS="ignore")
+
+# The cheapest real form of each perf/ and analysis/ script: its own flags at tiny sizes. {tmp}: a
+# folder of the test's own; {sweep} / {run}: the tiny Four Rooms sweep and its one run.
+TINY = {
+    "perf/bench_skew.py": "--slots 10000 --calls 5 --states 2000 --threads 1",
+    "perf/bench_sac_update.py": "--threads 1 --updates 2 --rounds 1",
+    "perf/bench_throughput.py": "--steps 110 --learning-starts 100",
+    "perf/bench_frames.py": "--size 300 --real-steps 100",
+    "perf/bench_refresh.py": "--frames 300 --real-frames 20 --n-samples 2 --repeats 1 --train-batches 0",
+    "perf/bench_refresh_candidates.py": "--sizes 400 --candidates 100 --real-frames 40 --train-batches 2 --n-samples 2",
+    "perf/bench_diagnostics_cost.py": "--frames 600 --repeats 1",
+    "perf/bench_scenes.py": "--ids SkewFit/VisualDoor-v0 --steps 50 --repeats 1 --subproc-envs 0",
+    "perf/bench_visual_timed_run.py": "--device cpu --tiny -n 200 --eval-freq 100 --eval-episodes 1 "
+    "--log-folder {tmp}/logs --out {tmp}/report.md",
+    "analysis/bench_estimator_noise.py": "--runs {run} --states 200",
+    "analysis/bench_skew_truncation.py": "--runs {run} --alphas -2 --ratios none 10",
+    "analysis/four_rooms_goal_grid.py": "{sweep} --seed 0 --output {tmp}/grid.png",
+}
+# Over ~20 s with one thread: SAC and the VAE at the settings they measure.
+SLOW = {
+    "bench_table2_throughput.py": "--configs 1t --window 20 --learning-starts 200 --phase skew --batch-size 32",
+    "analysis/bench_skew_stability.py": "--steps 2000 --seeds 0 --jobs 1 --modes alg2_uniform_and_p_skewed "
+    "--skewed-batches 5 --out {tmp}/stability.json",
+}
+# Without a tiny form (paper/: reproductions at the paper's sizes, or reading the runs of a sweep):
+# --help only.
+HELP_ONLY = {i for i in IDS if i.startswith("paper/")}
+
+# Runs every script's --help in one process (torch and the package load once), each as
+# "python SCRIPT --help" would: its own folder first on the path, the helpers not yet imported.
+HELP_RUNNER = r"""
+import contextlib, io, json, os, runpy, sys, traceback
+base_path = [p for p in sys.path if p not in ("", os.getcwd())]
+results = {}
+for path in sys.argv[1:]:
+    sys.path[:] = [os.path.dirname(path), *base_path]
+    for helper in ("_report", "_timing"):
+        sys.modules.pop(helper, None)
+    sys.argv = [path, "--help"]
+    out = io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out):
+            runpy.run_path(path, run_name="__main__")
+        status = "no exit"
+    except SystemExit as e:
+        status = e.code or 0
+    except BaseException:
+        status = traceback.format_exc()[-3000:]
+    results[path] = {"status": status, "stdout": out.getvalue()[-2000:]}
+print("RESULTS" + json.dumps(results))
+"""
 
 
 def package_imports(path: Path) -> list[tuple[str, str | None, int]]:
@@ -36,9 +95,20 @@ def package_imports(path: Path) -> list[tuple[str, str | None, int]]:
 
 def test_there_are_benchmarks():
     assert len(SCRIPTS) >= 20 and all(p.name.startswith(("bench_", "four_rooms_")) for p in SCRIPTS)
+    assert all(p.parent.name in KINDS for p in SCRIPTS if p.name != "bench_table2_throughput.py"), IDS
+    # Every perf/ and analysis/ script runs in a tiny form, or is slow, and the lists name scripts that exist.
+    for script in IDS:
+        assert script in TINY or script in SLOW or script in HELP_ONLY, f"{script}: give it a tiny form in TINY"
+    assert set(TINY) | set(SLOW) <= set(IDS)
 
 
-@pytest.mark.parametrize("path", SCRIPTS, ids=[str(p.relative_to(BENCHMARKS)) for p in SCRIPTS])
+def test_readme_lists_every_script():
+    readme = (BENCHMARKS / "README.md").read_text()
+    missing = [script for script in IDS if f"({script})" not in readme]
+    assert not missing, f"benchmarks/README.md does not list {missing}"
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=IDS)
 def test_benchmark_imports_resolve(path):
     missing = []
     for module, name, line in package_imports(path):
@@ -55,10 +125,92 @@ def test_benchmark_imports_resolve(path):
     assert not missing, f"{path.name} imports what the package no longer has: {missing}"
 
 
-@pytest.mark.parametrize("path", SCRIPTS, ids=[str(p.relative_to(BENCHMARKS)) for p in SCRIPTS])
-def test_benchmark_help_runs(path):
+@pytest.fixture(scope="module")
+def help_results() -> dict:
     result = subprocess.run(
-        [sys.executable, str(path), "--help"], cwd=BENCHMARKS.parent, capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", HELP_RUNNER, *map(str, SCRIPTS)],
+        cwd=BENCHMARKS.parent,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=ENV,
     )
-    assert result.returncode == 0, result.stderr[-2000:]
-    assert "usage" in result.stdout.lower()
+    assert "RESULTS" in result.stdout, result.stderr[-3000:]
+    return json.loads(result.stdout.split("RESULTS", 1)[1])
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=IDS)
+def test_benchmark_help_runs(path, help_results):
+    result = help_results[str(path)]
+    assert result["status"] == 0, result["status"]
+    assert "usage" in result["stdout"].lower()
+
+
+@pytest.fixture(scope="module")
+def tiny_four_rooms_sweep(tmp_path_factory) -> Path:
+    """A finished one-run Four Rooms sweep (Skew-Fit, 300 steps, a tiny SAC and VAE), its raw data
+    exported as ``sweep --report`` exports it (``report/runs/``)."""
+    from sb3_skewfit.zoo.sweep import Sweep
+    from sb3_skewfit.zoo.sweep.report import export_raw
+
+    folder = tmp_path_factory.mktemp("sweep")
+    spec = {
+        "name": "tiny",
+        "out": str(folder / "tiny"),
+        "envs": ["SkewFit/FourRooms-v0"],
+        "variants": [None],
+        "seeds": [0],
+        "n_timesteps": 300,
+        "save_freq": 300,
+        "overrides": {
+            "default": [
+                "policy_kwargs:dict(net_arch=[32,32])",
+                "learning_starts:100",
+                "batch_size:64",
+                "callback:[{'sb3_skewfit.callbacks.VAETrainingCallback': dict(schedule=[dict(until=None, every=100, "
+                "batches=5)], vae_kwargs=dict(hidden_sizes=[32, 32]), entropy_samples=200)}]",
+            ]
+        },
+        "train_args": ["--eval-freq", "300", "--eval-episodes", "1", "--final-eval-episodes", "5", "--verbose", "0"],
+    }
+    path = folder / "tiny.yml"
+    path.write_text(yaml.safe_dump(spec))
+    result = subprocess.run(
+        [sys.executable, "-m", "sb3_skewfit.cli", "sweep", str(path), "--jobs", "1"],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=ENV,
+    )
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert export_raw(Sweep.from_file(str(path)))
+    return folder / "tiny"
+
+
+def run_tiny(script: str, args: str, tmp_path: Path, request) -> None:
+    values = {"tmp": str(tmp_path)}
+    if "{sweep}" in args or "{run}" in args:
+        sweep = request.getfixturevalue("tiny_four_rooms_sweep")
+        values.update(sweep=str(sweep), run=str(next((sweep / "runs").iterdir())))
+    result = subprocess.run(
+        [sys.executable, str(BENCHMARKS / script), *shlex.split(args.format(**values))],
+        cwd=BENCHMARKS.parent,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=ENV,
+    )
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-3000:]
+    assert result.stdout.strip(), "no report"
+
+
+@pytest.mark.parametrize("script", sorted(TINY))
+def test_benchmark_tiny_run(script, tmp_path, request):
+    run_tiny(script, TINY[script], tmp_path, request)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script", sorted(SLOW))
+def test_benchmark_tiny_run_slow(script, tmp_path, request):
+    run_tiny(script, SLOW[script], tmp_path, request)

@@ -55,8 +55,12 @@ def array_bytes(obj: Any, seen: set[int] | None = None) -> int:
 
 
 def rss() -> int:
-    import psutil
-
+    """Resident set size of this process, in bytes."""
+    try:
+        import psutil
+    except ImportError:  # Linux without psutil: the resident pages of /proc/self/statm, which psutil reads
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     return int(psutil.Process().memory_info().rss)
 
 
