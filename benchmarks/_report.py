@@ -15,8 +15,8 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
 
 
 def command_line(argv: list[str] | None) -> str:
-    """The command that reproduces this run, e.g. ``python benchmarks/bench_x.py --steps 10``."""
-    script = os.path.relpath(sys.argv[0]) if sys.argv and sys.argv[0] else "benchmarks/<script>.py"
+    """The command that reproduces this run, e.g. ``python benchmarks/perf/bench_x.py --steps 10``."""
+    script = os.path.relpath(sys.argv[0]) if sys.argv and sys.argv[0] else "benchmarks/<kind>/<script>.py"
     return " ".join(["python", script, *(sys.argv[1:] if argv is None else argv)])
 
 
