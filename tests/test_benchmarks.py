@@ -49,7 +49,8 @@ TINY = {
 }
 # Over ~20 s with one thread: SAC and the VAE at the settings they measure.
 SLOW = {
-    "bench_table2_throughput.py": "--configs 1t --window 20 --learning-starts 200 --phase skew --batch-size 32",
+    "perf/bench_table2_throughput.py": "--configs 1t --window 20 --learning-starts 200 --phase skew --batch-size 32 "
+    "--stored-frames 500 --density-candidates 100",
     "analysis/bench_skew_stability.py": "--steps 2000 --seeds 0 --jobs 1 --modes alg2_uniform_and_p_skewed "
     "--skewed-batches 5 --out {tmp}/stability.json",
 }
@@ -95,7 +96,7 @@ def package_imports(path: Path) -> list[tuple[str, str | None, int]]:
 
 def test_there_are_benchmarks():
     assert len(SCRIPTS) >= 20 and all(p.name.startswith(("bench_", "four_rooms_")) for p in SCRIPTS)
-    assert all(p.parent.name in KINDS for p in SCRIPTS if p.name != "bench_table2_throughput.py"), IDS
+    assert all(p.parent.name in KINDS for p in SCRIPTS), IDS
     # Every perf/ and analysis/ script runs in a tiny form, or is slow, and the lists name scripts that exist.
     for script in IDS:
         assert script in TINY or script in SLOW or script in HELP_ONLY, f"{script}: give it a tiny form in TINY"

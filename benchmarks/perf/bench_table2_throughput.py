@@ -28,7 +28,7 @@ phase, estimates log q of N states, or of ``--density-candidates M`` of them). T
 the random policy's, the cost per stored frame is a real one. ``--batch-size`` changes SAC's batch
 (Table 2: 1024).
 
-Usage: python benchmarks/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [--window 500]
+Usage: python benchmarks/perf/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [--window 500]
        [--learning-starts 10000] [--phase mle|skew] [--stored-frames N] [--density-candidates M]
        [--batch-size B] [--out FILE [--append]]
 """
@@ -40,11 +40,14 @@ import contextlib
 import copy
 import os
 import platform
+import sys
 import time
 from collections.abc import Iterator
 from typing import Any
 
 import torch as th
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
 from _timing import CallTimer
 
