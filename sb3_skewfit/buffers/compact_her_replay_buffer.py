@@ -32,7 +32,7 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
-from sb3_skewfit.buffers.arguments import check_buffer_arguments
+from sb3_skewfit.buffers.arguments import check_goal_observation_space, check_goal_selection_strategy, check_n_sampled_goal
 from sb3_skewfit.buffers.frame_store import FrameStore, pad_rows
 from sb3_skewfit.buffers.storage import (
     ImageKeyStorage,
@@ -87,11 +87,9 @@ class CompactHerReplayBuffer(HerReplayBuffer):
         episode_frames_capacity: int | None = None,
         achieved_goal_is_observation: bool = True,
     ):
-        checked = check_buffer_arguments(
-            observation_space=observation_space,
-            n_sampled_goal=n_sampled_goal,
-            goal_selection_strategy=goal_selection_strategy,
-        )
+        check_goal_observation_space(observation_space)
+        n_sampled_goal = check_n_sampled_goal(n_sampled_goal)
+        goal_selection_strategy = check_goal_selection_strategy(goal_selection_strategy)
         storage = self._make_storage(observation_space, env, frame_keys, episode_frames_capacity, achieved_goal_is_observation)
         super().__init__(
             buffer_size,
@@ -102,8 +100,8 @@ class CompactHerReplayBuffer(HerReplayBuffer):
             n_envs=n_envs,
             optimize_memory_usage=optimize_memory_usage,
             handle_timeout_termination=handle_timeout_termination,
-            n_sampled_goal=4 if checked["n_sampled_goal"] is None else checked["n_sampled_goal"],
-            goal_selection_strategy=checked["goal_selection_strategy"],
+            n_sampled_goal=4 if n_sampled_goal is None else n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
             copy_info_dict=copy_info_dict,
         )
         self.observation_space = observation_space

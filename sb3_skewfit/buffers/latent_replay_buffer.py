@@ -24,8 +24,9 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
-from sb3_skewfit.buffers.arguments import check_buffer_arguments
+from sb3_skewfit.buffers.arguments import check_latent_observation_space
 from sb3_skewfit.buffers.density_model import DensityModel
+from sb3_skewfit.buffers.options import LatentSkewFitReplayBufferOptions, OptionAttribute
 from sb3_skewfit.buffers.skewfit_replay_buffer import SkewFitReplayBuffer
 from sb3_skewfit.buffers.storage import InfoFrameStorage, ObservationStorage, env_episode_length
 from sb3_skewfit.latent import frame_shape as sender_frame_shape
@@ -39,17 +40,19 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
 
     Takes every argument of SkewFitReplayBuffer but ``frame_keys`` (the observation keys hold latents;
     the frame store holds the frames of the infos, and ``achieved_goal_is_observation`` does not
-    apply), plus the ones below. The density model is fit to the stored frames of s'.
+    apply), plus ``frame_shape`` and ``prior_goal_distribution`` (an option, documented and checked
+    by :class:`~sb3_skewfit.buffers.LatentSkewFitReplayBufferOptions` with the others). The density
+    model is fit to the stored frames of s'.
 
     :param frame_shape: shape of the frames; None takes the LatentGoalVecEnv's
-    :param prior_goal_distribution: where ``prior`` goals come from: ``"standard"`` (z ~ N(0, I),
-        Alg. 2 l. 14) or ``"fitted"`` (a diagonal Gaussian fitted to the encodings of the stored
-        states at each refresh, Alg. 2 l. 3 "fit prior p(z) to latent encodings"; the 2019 code's
-        ``dist_mu`` / ``dist_std``). N(0, I) until the first refresh
     """
 
     density_inputs_name = "stored frames"
     stores_env_frames = True
+
+    options: LatentSkewFitReplayBufferOptions
+    options_class = LatentSkewFitReplayBufferOptions
+    prior_goal_distribution = OptionAttribute[str]()
 
     def __init__(
         self,
@@ -69,9 +72,8 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         prior_goal_distribution: str = "standard",
         **kwargs: Any,
     ):
-        checked = check_buffer_arguments(
-            latent_observation_space=observation_space, prior_goal_distribution=prior_goal_distribution
-        )
+        check_latent_observation_space(observation_space)
+        self._subclass_options = {"prior_goal_distribution": prior_goal_distribution}  # read by SkewFitReplayBuffer
         self.frame_shape = sender_frame_shape(env, frame_shape, type(self).__name__)  # read by _make_storage
         super().__init__(
             buffer_size,
@@ -89,7 +91,6 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
             **kwargs,
         )
         self.latent_dim = int(cast(spaces.Box, observation_space.spaces["observation"]).shape[0])
-        self.prior_goal_distribution: str = checked["prior_goal_distribution"]
         # Per-dimension mean and std of the stored states' encodings (last refresh).
         self.latent_mean: np.ndarray | None = None
         self.latent_std: np.ndarray | None = None
@@ -132,7 +133,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
     @property
     def _log_density_needed(self) -> bool:
         # Nothing reads log q in RIG or in the MLE phase: skip N decoder passes per frame.
-        return self.skew_active or bool(self.hazan_lambda)
+        return self.skew_active or bool(self.options.hazan_lambda)
 
     def _refresh_prior_goals(self, model: DensityModel) -> None:
         """The prior is N(0, I), or fitted to the encodings by :meth:`reencode`."""
@@ -162,7 +163,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         )
         unique, inverse = np.unique(refs, return_inverse=True)
         z_unique = np.empty((unique.size, self.latent_dim), dtype=np.float32)
-        step = self.refresh_chunk_size
+        step = self.options.refresh_chunk_size
         for start in range(0, unique.size, step):
             z_unique[start : start + step] = vae.encode_mean(f.gather(unique[start : start + step])).cpu().numpy()
         z = z_unique[inverse.reshape(-1)]
@@ -191,7 +192,7 @@ class LatentSkewFitReplayBuffer(SkewFitReplayBuffer):
         """``n`` latents from the prior p(z) (Alg. 2 l. 14): N(0, I), or the Gaussian fitted to the
         encodings with ``prior_goal_distribution="fitted"``."""
         z = self.rng.standard_normal((n, self.latent_dim))
-        if self.prior_goal_distribution == "fitted" and self.latent_mean is not None and self.latent_std is not None:
+        if self.options.prior_goal_distribution == "fitted" and self.latent_mean is not None and self.latent_std is not None:
             z = self.latent_mean + self.latent_std * z
         return z.astype(np.float32)
 

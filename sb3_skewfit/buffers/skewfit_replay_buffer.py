@@ -39,9 +39,9 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
-from sb3_skewfit.buffers.arguments import check_buffer_arguments
 from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
 from sb3_skewfit.buffers.density_model import DensityModel
+from sb3_skewfit.buffers.options import OptionAttribute, SkewFitReplayBufferOptions
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.skew import (
     SIRSampler,
@@ -58,61 +58,45 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     """HER replay buffer whose relabelled goals include samples of p_skewed (Skew-Fit, Eq. 3).
 
     Takes every argument of :class:`~sb3_skewfit.buffers.CompactHerReplayBuffer` (HerReplayBuffer's
-    and ``frame_keys``, ``episode_frames_capacity``, ``achieved_goal_is_observation``), plus the ones below.
-    The goal mix (:func:`~sb3_skewfit.buffers.arguments.goal_mix`): with no goal fraction passed,
-    the paper's 0.2 / 0.3 / 0.5 / 0, or with ``n_sampled_goal=k`` HER's mix (rollout ``1/(k+1)``,
-    future ``k/(k+1)``); passed fractions must sum to 1 (those not passed take the paper's values,
-    the rollout one ``1/(k+1)`` when ``n_sampled_goal`` is passed) and agree with ``n_sampled_goal``
-    (``rollout_goal_fraction = 1/(k+1)``), else one ValueError says what to change.
+    and ``frame_keys``, ``episode_frames_capacity``, ``achieved_goal_is_observation``), plus the
+    Skew-Fit options, keyword arguments documented and checked by
+    :class:`~sb3_skewfit.buffers.SkewFitReplayBufferOptions` (``alpha``, the goal fractions,
+    ``n_importance_samples``, ...). The buffer keeps them as :attr:`options`; ``buffer.alpha`` and the
+    other options' attributes read them there.
 
-    :param n_sampled_goal: HER's relabelled goals per rollout goal (see above); None: not passed
+    :param n_sampled_goal: HER's relabelled goals per rollout goal; with the goal fractions it sets
+        the goal mix (:attr:`SkewFitReplayBufferOptions.goal_fractions
+        <sb3_skewfit.buffers.SkewFitReplayBufferOptions.goal_fractions>`); None: not passed
     :param goal_selection_strategy: how the ``future`` share is relabelled, as HerReplayBuffer does:
         ``"future"`` (a later achieved goal of the episode, inclusive), ``"final"`` (its last achieved goal),
         ``"episode"`` (any achieved goal of the episode), or a GoalSelectionStrategy
-    :param alpha: skew exponent, a finite number <= 0 (-1 in the paper; 0 is MLE / RIG)
-    :param rollout_goal_fraction: fraction of each batch keeping the rollout goal (App. C.3: 0.2);
-        None: not passed
-    :param future_goal_fraction: fraction relabelled with ``goal_selection_strategy`` goals (0.3)
-    :param skewed_goal_fraction: fraction relabelled with achieved goals drawn from p_skewed over
-        the whole buffer (0.5: the exploration goal distribution of Skew-Fit, Alg. 2 l. 15)
-    :param prior_goal_fraction: fraction relabelled with samples of the generative model (RIG's
-        exploration goal distribution, Alg. 2 l. 14); 0 by default
-    :param n_importance_samples: N of the App. C.1 density estimate used by :meth:`refresh`
-    :param density_estimator: ``"iwae"`` (App. C.1) or ``"elbo"`` (the 2019 code's mean of log-weights)
-    :param log_prob_precision: decoder dtype of the density estimate, passed to the model's
-        ``log_prob(precision=...)``: ``"float32"`` (default), ``"bfloat16"``, or ``"auto"``
-        (bfloat16 where the device runs it natively; :func:`~sb3_skewfit.vae.resolve_precision`).
-        bfloat16 is faster on CUDA and on CPUs with AMX, at a per-state error far below the
-        Monte-Carlo noise of the N-sample estimate
-    :param refresh_chunk_size: states per density-model call in :meth:`refresh`
-    :param prior_pool_size: generative-model samples drawn at each refresh for ``prior`` goals
-    :param max_weight_ratio: optional stabiliser, a deviation from the paper (which has no
-        clipping): truncate p_skewed so no slot gets more than ``max_weight_ratio / N`` of it
-        (:func:`~sb3_skewfit.skew.truncate_weights`); None (default) is the paper's Eq. 3
-    :param density_candidates: M: a skewed refresh estimates log q of M stored states drawn
-        uniformly and builds p_skewed by SIR over them (consistent with Eq. 3 over the whole buffer
-        as M grows; latents are still re-encoded for every frame); the others keep their last
-        estimate. None (default): every stored state, as the paper
-    :param estimator_noise_samples: at each skewed refresh, this many random slots get a second,
-        independent estimate of log q from the same model; ``refresh_stats`` then holds
-        ``estimator_noise_tv``, the total variation between p_skewed restricted to those slots
-        under the two estimates: the Monte-Carlo noise of the log q estimator for one fixed model
-        (0: the skew is density; 1: it is noise), not a change between refreshes. Read it beside
-        ``estimator_noise_ess_fraction`` (the ESS of those weights over the slots): a p_skewed
-        with all its mass on one state under both estimates also scores ~0. Also
-        ``log_density_noise``, the mean absolute difference of the estimates in nats. 0 disables it
-        (its cost per refresh: the "Diagnostics at a full buffer" section of the measurements page)
-    :param seed: seed of the SIR random generator; None derives one from the state of numpy's
-        global RNG (which SB3 seeds from the model's seed before it builds the buffer) without
-        drawing from it (:func:`~sb3_skewfit.seeding.make_generator`)
-    :param hazan_lambda: weight lambda of the Hazan et al. reward -log q(s') added to every reward
-        (C.3); 0 disables it. Slots stored since the last refresh have no estimate yet and get the
-        mean log density of that refresh
     """
 
     density_inputs_name = "achieved_goal"  #: what the density model is fit to, as messages name it
     #: Whether the density inputs are frames a frame sender (:func:`sb3_skewfit.latent.frame_sender`) passes in infos.
     stores_env_frames: bool = False
+
+    #: The Skew-Fit options of this buffer, from its keyword arguments.
+    options: SkewFitReplayBufferOptions
+    #: The class of :attr:`options` (a subclass with options of its own sets its own).
+    options_class: type[SkewFitReplayBufferOptions] = SkewFitReplayBufferOptions
+
+    # Each option read as an attribute of the buffer (``buffer.alpha`` is ``buffer.options.alpha``).
+    alpha = OptionAttribute[float]()
+    n_importance_samples = OptionAttribute[int]()
+    density_estimator = OptionAttribute[str]()
+    log_prob_precision = OptionAttribute[str]()
+    refresh_chunk_size = OptionAttribute[int]()
+    prior_pool_size = OptionAttribute[int]()
+    max_weight_ratio = OptionAttribute[float | None]()
+    estimator_noise_samples = OptionAttribute[int]()
+    density_candidates = OptionAttribute[int | None]()
+    hazan_lambda = OptionAttribute[float]()
+
+    @property
+    def goal_fractions(self) -> dict[str, float]:
+        """The goal mix, ``options.goal_fractions``: goal source fraction name -> fraction of each batch."""
+        return self.options.goal_fractions
 
     # Whether the caller passed n_sampled_goal (set by __new__, read once by __init__).
     _n_sampled_goal_passed: bool
@@ -160,12 +144,10 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     ):
         if not self.__dict__.pop("_n_sampled_goal_passed", True):
             n_sampled_goal = None
-        checked = check_buffer_arguments(
+        # The options of a subclass's own, if any (set by its __init__ before it calls this one).
+        subclass_options = self.__dict__.pop("_subclass_options", {})
+        self.options = self.options_class(
             alpha=alpha,
-            n_sampled_goal=n_sampled_goal,
-            goal_selection_strategy=goal_selection_strategy,
-            max_weight_ratio=max_weight_ratio,
-            hazan_lambda=hazan_lambda,
             rollout_goal_fraction=rollout_goal_fraction,
             future_goal_fraction=future_goal_fraction,
             skewed_goal_fraction=skewed_goal_fraction,
@@ -175,8 +157,13 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             log_prob_precision=log_prob_precision,
             refresh_chunk_size=refresh_chunk_size,
             prior_pool_size=prior_pool_size,
+            max_weight_ratio=max_weight_ratio,
             estimator_noise_samples=estimator_noise_samples,
             density_candidates=density_candidates,
+            seed=seed,
+            hazan_lambda=hazan_lambda,
+            n_sampled_goal=n_sampled_goal,
+            **subclass_options,
         )
         super().__init__(
             buffer_size,
@@ -187,27 +174,16 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             n_envs=n_envs,
             optimize_memory_usage=optimize_memory_usage,
             handle_timeout_termination=handle_timeout_termination,
-            n_sampled_goal=checked["n_sampled_goal"],
-            goal_selection_strategy=checked["goal_selection_strategy"],
+            n_sampled_goal=self.options.n_sampled_goal,
+            goal_selection_strategy=goal_selection_strategy,
             copy_info_dict=copy_info_dict,
             frame_keys=frame_keys,
             episode_frames_capacity=episode_frames_capacity,
             achieved_goal_is_observation=achieved_goal_is_observation,
         )
-        self.alpha: float = checked["alpha"]
-        self.max_weight_ratio: float | None = checked["max_weight_ratio"]
-        self.hazan_lambda: float = checked["hazan_lambda"]
-        self.goal_fractions: dict[str, float] = checked["goal_fractions"]
-        self.n_importance_samples: int = checked["n_importance_samples"]
-        self.density_estimator: str = checked["density_estimator"]
-        self.log_prob_precision: str = checked["log_prob_precision"]
-        self.refresh_chunk_size: int = checked["refresh_chunk_size"]
-        self.prior_pool_size: int = checked["prior_pool_size"]
-        self.estimator_noise_samples: int = checked["estimator_noise_samples"]
-        self.density_candidates: int | None = checked["density_candidates"]
         # Never a draw from numpy's global generator: HER-configured, this buffer must reproduce
         # HerReplayBuffer's run under the same model seed exactly.
-        self.rng = make_generator(seed)
+        self.rng = make_generator(self.options.seed)
 
         # log q(s') per slot (NaN: not estimated since the slot was written).
         self.log_density = np.full((self.buffer_size, self.n_envs), np.nan, dtype=np.float64)
@@ -224,9 +200,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     _SLOT_ARRAYS = (*CompactHerReplayBuffer._SLOT_ARRAYS, ("log_density", np.nan), ("_in_table", False))
 
     def __setstate__(self, state: dict[str, Any]) -> None:
-        # Buffers pickled before these options existed: their defaults (and the earlier name).
-        state.setdefault("estimator_noise_samples", state.pop("stability_samples", 1024))
-        state.setdefault("density_candidates", None)
+        if "options" not in state:  # pickled when each option was an attribute of its own
+            state["options"] = self.options_class.from_attributes(state)
         super().__setstate__(state)
 
     def add(  # type: ignore[override]
@@ -290,14 +265,14 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
                 log_q = None
             if self.skew_active:
                 assert log_q is not None
-                w = truncate_weights(skew_weights(log_q, self.alpha), self.max_weight_ratio)
+                w = truncate_weights(skew_weights(log_q, self.options.alpha), self.options.max_weight_ratio)
                 self._sir = SIRSampler(valid[table], w)
                 # ESS over the table's slots, as a fraction: the estimate of the buffer's fraction.
                 stats["ess_fraction"] = effective_sample_size(w) / table.size
                 stats["ess"] = stats["ess_fraction"] * valid.size
                 stats["weight_entropy"] = weight_entropy(w, normalise=True)
                 stats.update(self._estimator_noise(density_model, est_b, est_e, log_q))
-                stats.update(skewed_tv("refresh_change", previous, log_q, self.alpha, self.max_weight_ratio))
+                stats.update(skewed_tv("refresh_change", previous, log_q, self.options.alpha, self.options.max_weight_ratio))
             else:
                 table = np.arange(valid.size)
                 self._sir = SIRSampler(valid)
@@ -319,7 +294,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
 
     def skews(self, skew_phase: bool = True) -> bool:
         """ "Are we skewing now", decided here only: in a skew phase, with alpha != 0 (:meth:`refresh` too)."""
-        return bool(skew_phase) and self.alpha != 0.0
+        return bool(skew_phase) and self.options.alpha != 0.0
 
     def density_diagnostics(self) -> dict[str, float]:
         """Statistics logged after each VAE update, by logged name (the latent buffer's ``latent/*``)."""
@@ -343,18 +318,18 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     ) -> dict[str, float]:
         """Monte-Carlo noise of p_skewed for one fixed model: a second independent log q estimate
         on a random subset of the slots, compared with the first (see ``estimator_noise_samples``)."""
-        m = min(self.estimator_noise_samples, b_idx.size)
+        m = min(self.options.estimator_noise_samples, b_idx.size)
         if m < 2:
             return {}
         pick = self.rng.choice(b_idx.size, size=m, replace=False)
         again = self._estimate_log_density(model, b_idx[pick], e_idx[pick])
-        stats = skewed_tv("estimator_noise", log_q[pick], again, self.alpha, self.max_weight_ratio)
+        stats = skewed_tv("estimator_noise", log_q[pick], again, self.options.alpha, self.options.max_weight_ratio)
         stats.pop("estimator_noise_slots", None)
         return {**stats, "log_density_noise": float(np.mean(np.abs(log_q[pick] - again)))}
 
     def _density_candidates(self, n_valid: int) -> np.ndarray:
         """Positions (into the valid slots) whose log q a refresh estimates: all, or M uniform."""
-        m = self.density_candidates
+        m = self.options.density_candidates
         if m is None or m >= n_valid:
             return np.arange(n_valid)
         return np.sort(self.rng.choice(n_valid, size=m, replace=False))
@@ -371,22 +346,24 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     @th.no_grad()
     def _estimate_log_density(self, model: DensityModel, b_idx: np.ndarray, e_idx: np.ndarray) -> np.ndarray:
         out = np.empty(b_idx.size, dtype=np.float64)
-        step = self.refresh_chunk_size
-        kwargs = {} if self.log_prob_precision == "float32" else {"precision": self.log_prob_precision}
+        step = self.options.refresh_chunk_size
+        kwargs = {} if self.options.log_prob_precision == "float32" else {"precision": self.options.log_prob_precision}
         for start in range(0, b_idx.size, step):
             data = self.density_inputs(b_idx[start : start + step], e_idx[start : start + step])
-            lq = model.log_prob(data, n_samples=self.n_importance_samples, estimator=self.density_estimator, **kwargs)
+            lq = model.log_prob(
+                data, n_samples=self.options.n_importance_samples, estimator=self.options.density_estimator, **kwargs
+            )
             out[start : start + step] = lq.detach().cpu().numpy() if isinstance(lq, th.Tensor) else np.asarray(lq)
         return out
 
     @th.no_grad()
     def _sample_prior_pool(self, model: DensityModel) -> np.ndarray | None:
-        if self.prior_pool_size <= 0 or not hasattr(model, "sample"):
+        if self.options.prior_pool_size <= 0 or not hasattr(model, "sample"):
             return None
-        sampled = model.sample(self.prior_pool_size, noise=True)
+        sampled = model.sample(self.options.prior_pool_size, noise=True)
         x = sampled.detach().cpu().numpy() if isinstance(sampled, th.Tensor) else np.asarray(sampled)
         space = self.observation_space.spaces["achieved_goal"]
-        x = x.reshape((self.prior_pool_size, *self.obs_shape["achieved_goal"]))
+        x = x.reshape((self.options.prior_pool_size, *self.obs_shape["achieved_goal"]))
         if isinstance(space, spaces.Box):
             x = np.clip(x, space.low, space.high)
         return x.astype(space.dtype)
@@ -467,7 +444,9 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         return -np.where(np.isnan(log_q), self._log_density_fill, log_q).astype(np.float32)
 
     def _source_counts(self, batch_size: int) -> dict[str, int]:
-        counts = {s: int(self.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")}
+        counts = {
+            s: int(self.options.goal_fractions[f"{s}_goal_fraction"] * batch_size) for s in ("future", "skewed", "prior")
+        }
         counts["rollout"] = batch_size - sum(counts.values())
         return counts
 
@@ -487,8 +466,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     ) -> np.ndarray:
         """The reward of reaching the goal (:meth:`_goal_rewards`) plus lambda * the Hazan et al. reward."""
         rewards = self._goal_rewards(next_achieved_goal, desired_goal, batch_indices, env_indices)
-        if self.hazan_lambda:
-            rewards = rewards + self.hazan_lambda * self.hazan_reward(batch_indices, env_indices).reshape(-1, 1)
+        if self.options.hazan_lambda:
+            rewards = rewards + self.options.hazan_lambda * self.hazan_reward(batch_indices, env_indices).reshape(-1, 1)
         return rewards
 
     def _goal_rewards(
