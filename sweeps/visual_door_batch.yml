@@ -1,0 +1,20 @@
+# SAC's batch on Visual Door (Table 2: "1024 - smaller batch sizes work as well"): the RIG +
+# Skew-Fit entry at batch 1024 (the paper's) against 512 and 256, everything else the entry's
+# (2 updates per env step, [400, 300], the full refresh), 3 seeds, 30K env steps, 100 final
+# episodes on the presampled goal images. A smaller batch is offered for CPU runs only if it matches
+# 1024 within the seeds' spread. Cost per update at each batch: docs/measurements.md (at 100K
+# stored frames).
+#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /var/tmp/sweeps/visual_door_batch            # resumable
+#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /var/tmp/sweeps/visual_door_batch --report   # table, raw data, curves
+name: visual_door_batch
+algos: [sac]
+envs: [SkewFit/VisualDoor-v0]
+variants: [null]
+seeds: [0, 1, 2]
+n_timesteps: 30000
+save_freq: 5000
+overrides:
+  batch1024: []
+  batch512: ["batch_size:512"]
+  batch256: ["batch_size:256"]
+train_args: ["--eval-freq", "5000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]
