@@ -121,11 +121,9 @@ class Prefill:
         if not ends:
             raise SystemExit("--stored-frames: no episode ended during the random steps; raise --learning-starts")
         episodes = self.recorded[: ends[-1] + 1]  # whole episodes only
-        while self.buffer.size() < self.target:
+        while self.buffer.size() < self.target:  # target <= buffer_size (checked): the size grows each pass
             for record in episodes[: self.target - self.buffer.size()]:
                 self.add(*record)
-            if self.buffer.size() % len(episodes) and self.buffer.size() < self.target:
-                break  # the buffer is full (its size no longer grows)
         self.recorded = []
         return time.perf_counter() - start
 

@@ -129,15 +129,7 @@ def _config_files(folders: list[str]) -> dict[str, str]:
 
 def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     """Run id -> its exported ``result.json`` (:func:`export_raw`), None where there is none."""
-    out: dict[str, dict[str, Any] | None] = {}
-    for spec in sweep.runs():
-        path = os.path.join(exported_run_dir(sweep.out, spec.run_id), RESULT_NAME)
-        if os.path.isfile(path):
-            with open(path) as f:
-                out[spec.run_id] = json.load(f)
-        else:
-            out[spec.run_id] = None
-    return out
+    return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id)) for spec in sweep.runs()}
 
 
 def _final_label(metric: str) -> str:
