@@ -53,3 +53,29 @@ def test_a_committed_table_is_rebuilt_from_its_committed_raw_data(command, tmp_p
     stem = os.path.splitext(table)[0]
     with open(os.path.join(committed, f"{stem}_comparisons.json")) as f:
         assert (copy / "report" / f"{stem}_comparisons.json").read_text() == f.read()
+
+
+# Benchmark reports rebuilt from their committed raw results: (the command, the report it writes).
+REPORT_ONLY = [
+    ("benchmarks/paper/bench_vae_skew_dataset.py table1 --report-only", "benchmarks/results/vae_skew_table1.md"),
+    (
+        "benchmarks/paper/bench_vae_skew_dataset.py table1 --open-fraction 0.03 --report-only",
+        "benchmarks/results/vae_skew_table1_open0.03.md",
+    ),
+]
+
+
+@pytest.mark.parametrize(("command", "report"), REPORT_ONLY)
+def test_a_committed_benchmark_report_is_rebuilt_from_its_committed_raw_results(command, report, tmp_path, monkeypatch):
+    if not os.path.isfile(os.path.join(ROOT, report)):
+        pytest.skip(f"{report} is not committed yet")
+    import runpy
+    import sys
+
+    out = tmp_path / "report.md"
+    script, *args = shlex.split(command)
+    monkeypatch.chdir(ROOT)
+    monkeypatch.setattr(sys, "argv", [script, *args, "--out", str(out)])
+    runpy.run_path(script, run_name="__main__")
+    with open(os.path.join(ROOT, report)) as f:
+        assert out.read_text() == f.read(), f"{report} does not follow from its committed raw results"

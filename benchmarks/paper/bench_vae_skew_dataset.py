@@ -224,10 +224,18 @@ def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) 
     return angles[d.argmin(axis=1)]
 
 
+def table1_json_path(open_fraction: float | None) -> str:
+    """The raw results of one Table 1 dataset: ``vae_skew_table1[_open<f>].json`` in benchmarks/results."""
+    suffix = "" if open_fraction is None else f"_open{open_fraction:g}"
+    return os.path.join(RESULTS, f"vae_skew_table1{suffix}.json")
+
+
 def table1(args) -> list[str]:
+    """Train the VAEs of Table 1 (``args.methods`` x ``args.seeds``), save the raw results, report them."""
+    json_path = table1_json_path(args.open_fraction)
+    if args.report_only:
+        return table1_report(json_path)
     data = datasets(args.imbalanced, args.uniform, args.test, seed=0, open_fraction=args.open_fraction)
-    suffix = "" if args.open_fraction is None else f"_open{args.open_fraction:g}"
-    json_path = os.path.join(RESULTS, f"vae_skew_table1{suffix}.json")
     kept = []  # runs of other methods from an earlier invocation with the same settings
     if os.path.isfile(json_path):
         with open(json_path) as f:
@@ -240,50 +248,6 @@ def table1(args) -> list[str]:
     runs = [(k, s) for s in args.seeds for k in args.methods]
     with ProcessPoolExecutor(args.jobs) as pool:
         results = kept + list(pool.map(table1_run, *zip(*runs, strict=False), [data] * len(runs), [vars(args)] * len(runs)))
-    open_frac = float((data["imbalanced_angle"] > OPEN_ANGLE).mean())
-    lines = [
-        "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
-        "",
-        f"Command: `{command_line(sys.argv[1:])}`",
-        "",
-        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (CPU, "
-        f"1 thread per run, {args.jobs} runs at a time).",
-        "",
-        f"Data: {args.imbalanced} random-policy frames (door open > {OPEN_ANGLE} rad in {100 * open_frac:.0f}%), "
-        f"{args.uniform} uniform training images, {args.test} uniform test images "
-        f"({100 * float((data['test_angle'] > OPEN_ANGLE).mean()):.0f}% open). ConvVAE latent 16, beta 1, {args.batches} "
-        f"batches of 64. Skew-Fit: alpha = {args.alpha}, log q by IWAE N = 10 every {args.refresh_every} batches, SIR "
-        f"batches. NLL: IWAE N = {args.eval_samples} on the test images, nats per image (Gaussian decoder, normalised "
-        "pixels). Mean +- std over seeds.",
-        "",
-        "| VAE | NLL (test, uniform) | NLL, open-door images | NLL, closed-door images | per seed | paper (Table 1) |",
-        "|---|---|---|---|---|---|",
-    ]
-    by_vae = {key: [r for r in results if r["key"] == key] for key in TABLE1}
-    by_vae = {key: rs for key, rs in by_vae.items() if rs}  # the VAEs this file has results for
-    for key, rs in by_vae.items():
-        label = TABLE1[key][0]
-        cell = lambda k, rs=rs: f"{np.mean([r[k] for r in rs]):.1f} +- {np.std([r[k] for r in rs]):.1f}"  # noqa: E731
-        lines.append(
-            f"| {label} | {cell('nll')} | {cell('nll_open')} | {cell('nll_closed')} | "
-            + ", ".join(f"{r['nll']:.1f}" for r in rs)
-            + f" | {PAPER_TABLE1[key]} |"
-        )
-    lines += [
-        "",
-        "Goals each VAE proposes (App. B.3, Fig. 12 on this dataset): 256 decoded prior samples z ~ N(0, I) per VAE, "
-        "each read as the door angle of its nearest uniform training image (pixel L2). The uniform images' angles "
-        f"have std {float(data['uniform_angle'].std()):.3f} rad.",
-        "",
-        "| VAE | door angle std of its goals, rad | goals showing an open door |",
-        "|---|---|---|",
-    ]
-    for key, rs in by_vae.items():
-        lines.append(
-            f"| {TABLE1[key][0]} | {np.mean([r['sample_angle_std'] for r in rs]):.3f} +- "
-            f"{np.std([r['sample_angle_std'] for r in rs]):.3f} | {np.mean([r['sample_open_fraction'] for r in rs]):.2f} |"
-        )
-    grid_path = os.path.join(IMAGES, "vae_skew_goal_samples.png")
     # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
     samples_path = json_path.replace(".json", "_samples.npz")
     samples = dict(np.load(samples_path)) if kept and os.path.isfile(samples_path) else {}
@@ -292,15 +256,117 @@ def table1(args) -> list[str]:
             samples[f"{r['key']}_seed{r['seed']}"] = np.asarray(r.pop("samples"), dtype=np.uint8)
     np.savez_compressed(samples_path, **samples)
     shown = [k for k in TABLE1 if f"{k}_seed{args.seeds[0]}" in samples]
-    save_goal_grid([samples[f"{k}_seed{args.seeds[0]}"] for k in shown], grid_path)
+    save_goal_grid([samples[f"{k}_seed{args.seeds[0]}"] for k in shown], table1_grid_path(args.open_fraction))
+    summary = {
+        "command": command_line(sys.argv[1:]),
+        "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (CPU, "
+        f"1 thread per run, {args.jobs} runs at a time)",
+        "imbalanced_size": len(data["imbalanced"]),
+        "imbalanced_open_fraction": float((data["imbalanced_angle"] > OPEN_ANGLE).mean()),
+        "test_open_fraction": float((data["test_angle"] > OPEN_ANGLE).mean()),
+        "uniform_angle_std": float(data["uniform_angle"].std()),
+        "grid_seed": args.seeds[0],
+    }
+    with open(json_path, "w") as f:
+        json.dump({"args": vars(args), "data": summary, "results": results}, f, indent=1)
+    return table1_report(json_path)
+
+
+def table1_grid_path(open_fraction: float | None) -> str:
+    suffix = "" if open_fraction is None else f"_open{open_fraction:g}"
+    return os.path.join(IMAGES, f"vae_skew_goal_samples{suffix}.png")
+
+
+# The paper's ordering (oracle < Skew-Fit < MLE on imbalanced), one difference of NLLs per pair.
+TABLE1_COMPARISONS = [
+    ("skewfit_imbalanced", "mle_imbalanced"),
+    ("skewfit_mix_imbalanced", "mle_imbalanced"),
+    ("mle_uniform", "skewfit_imbalanced"),
+    ("mle_uniform", "skewfit_mix_imbalanced"),
+]
+
+
+def table1_report(json_path: str) -> list[str]:
+    """The Markdown report of Table 1 and of Fig. 12 on its dataset, built from the raw results alone.
+
+    Each table between ``<!-- name -->`` and ``<!-- /name -->`` markers, so a docs page includes it.
+    Over seeds: mean, sample std, 95% t interval, n (:mod:`sb3_skewfit.statistics`).
+    """
+    from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
+
+    with open(json_path) as f:
+        raw = json.load(f)
+    args, data, results = raw["args"], raw["data"], raw["results"]
+    by_vae = {key: [r for r in results if r["key"] == key] for key in TABLE1}
+    by_vae = {key: sorted(rs, key=lambda r: r["seed"]) for key, rs in by_vae.items() if rs}
+    seeds = sorted({r["seed"] for r in results})
+
+    def cell(rs: list[dict], k: str, digits: int = 1) -> str:
+        s = seed_summary([r[k] for r in rs])
+        return f"{s['mean']:.{digits}f}" if s["n"] < 2 else f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}"
+
+    lines = [
+        "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
+        "",
+        f"Command: `{data['command']}`",
+        "",
+        f"Machine: {data['machine']}.",
+        "",
+        f"Data: {data['imbalanced_size']} random-policy frames (door open > {OPEN_ANGLE} rad in "
+        f"{100 * data['imbalanced_open_fraction']:.0f}%), {args['uniform']} uniform training images, {args['test']} "
+        f"uniform test images ({100 * data['test_open_fraction']:.0f}% open). ConvVAE latent 16, beta 1, "
+        f"{args['batches']} batches of 64. Skew-Fit: alpha = {args['alpha']}, log q by IWAE N = 10 every "
+        f"{args['refresh_every']} batches, SIR batches. NLL: IWAE N = {args['eval_samples']} on the test images, nats "
+        f"per image (Gaussian decoder, normalised pixels). Seeds {', '.join(map(str, seeds))}: the mean ± the sample std "
+        "[95% t interval of the mean] (n seeds); the open- and closed-door columns give mean ± sample std.",
+        "",
+        "<!-- nll -->",
+        "| VAE | NLL (test, uniform) | NLL, open-door images | NLL, closed-door images | per seed | paper (Table 1) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, rs in by_vae.items():
+        lines.append(
+            f"| {TABLE1[key][0]} | {format_summary(seed_summary([r['nll'] for r in rs]), digits=1)} | "
+            f"{cell(rs, 'nll_open')} | {cell(rs, 'nll_closed')} | "
+            + ", ".join(f"{r['nll']:.1f}" for r in rs)
+            + f" | {PAPER_TABLE1[key]} |"
+        )
     lines += [
         "",
-        f"![Goal samples of seed {args.seeds[0]}, one row per VAE: {'; '.join(TABLE1[k][0] for k in shown)}]"
-        "(../../docs/images/vae_skew_goal_samples.png)",
+        "The paper's ordering, pair by pair: the difference of mean test NLLs (negative: the first VAE is better), "
+        "its Welch 95% interval and Welch's t-test.",
+        "",
+        "| first VAE | second VAE | NLL difference |",
+        "|---|---|---|",
+    ]
+    for a, b in TABLE1_COMPARISONS:
+        if a in by_vae and b in by_vae:
+            comparison = compare_arms([r["nll"] for r in by_vae[a]], [r["nll"] for r in by_vae[b]])
+            lines.append(f"| {TABLE1[a][0]} | {TABLE1[b][0]} | {format_comparison(comparison, digits=1)} |")
+    lines += [
+        "<!-- /nll -->",
+        "",
+        "Goals each VAE proposes (App. B.3, Fig. 12 on this dataset): 256 decoded prior samples z ~ N(0, I) per VAE, "
+        "each read as the door angle of its nearest uniform training image (pixel L2). The uniform images' angles "
+        f"have std {data['uniform_angle_std']:.3f} rad.",
+        "",
+        "<!-- goals -->",
+        "| VAE | door angle std of its goals, rad | goals showing an open door |",
+        "|---|---|---|",
+    ]
+    for key, rs in by_vae.items():
+        lines.append(
+            f"| {TABLE1[key][0]} | {format_summary(seed_summary([r['sample_angle_std'] for r in rs]))} | "
+            f"{cell(rs, 'sample_open_fraction', digits=2)} |"
+        )
+    grid = os.path.basename(table1_grid_path(args.get("open_fraction")))
+    lines += [
+        "<!-- /goals -->",
+        "",
+        f"![Goal samples of seed {data['grid_seed']}, one row per VAE: {'; '.join(TABLE1[k][0] for k in by_vae)}]"
+        f"(../../docs/images/{grid})",
         "",
     ]
-    with open(json_path, "w") as f:
-        json.dump({"args": vars(args), "results": results}, f, indent=1)
     return lines
 
 
@@ -437,6 +503,11 @@ def main(argv: list[str] | None = None) -> None:
         help="VAEs to train; the others' results are kept from an earlier run with the same settings",
     )
     t1.add_argument("--jobs", type=int, default=2)
+    t1.add_argument(
+        "--report-only",
+        action="store_true",
+        help="train nothing: rebuild the report from the raw results in benchmarks/results/vae_skew_table1*.json",
+    )
     f11 = sub.add_parser("fig11", help="Fig. 11: gradient variance of SIR, IS and MLE")
     f11.add_argument("--alphas", type=float, nargs="+", default=[-0.25, -0.5, -1.0, -1.5, -2.0])
     f11.add_argument("--pretrain", type=int, default=1000)

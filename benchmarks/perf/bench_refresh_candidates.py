@@ -111,14 +111,42 @@ def fill(n_frames: int, base: np.ndarray, latent_dim: int, n_samples: int, alpha
     return buffer, next_index
 
 
-def goal_histogram(buffer, next_index: np.ndarray, states: np.ndarray, bins: int, n: int = 200_000) -> np.ndarray:
-    """The true states of ``n`` goals drawn from the buffer's p_skewed, as a normalised histogram."""
-    b, _ = buffer.sample_skewed_slots(n)  # one env
-    drawn = states[next_index[b]]
+def state_cells(states: np.ndarray, bins: int) -> np.ndarray:
+    """The histogram cell (``bins`` per entry) of each true state."""
     low, high = states.min(0), states.max(0) + 1e-9
-    cells = np.clip(((drawn - low) / (high - low) * bins).astype(int), 0, bins - 1)
-    flat = np.ravel_multi_index(tuple(cells.T), (bins,) * states.shape[1])
-    return np.bincount(flat, minlength=bins ** states.shape[1]) / n
+    cells = np.clip(((states - low) / (high - low) * bins).astype(int), 0, bins - 1)
+    return np.ravel_multi_index(tuple(cells.T), (bins,) * states.shape[1])
+
+
+def goal_histogram(buffer, next_index: np.ndarray, cells: np.ndarray, n_cells: int, n: int = 200_000) -> np.ndarray:
+    """The true states of ``n`` goals drawn from the buffer's p_skewed (SIR), as a normalised histogram."""
+    b, _ = buffer.sample_skewed_slots(n)  # one env
+    return np.bincount(cells[next_index[b]], minlength=n_cells) / n
+
+
+def skewed_distribution(buffer, next_index: np.ndarray, cells: np.ndarray, n_cells: int, alpha: float):
+    """The exact distribution SIR draws goals from after the last refresh, had its skew been ``alpha``:
+    q^alpha over the slots the refresh estimated (all, or its M candidates), from their log q, binned
+    by the true state; and its ESS as a fraction of those slots."""
+    from sb3_skewfit.skew import effective_sample_size, skew_weights, truncate_weights
+
+    b, e = np.nonzero(buffer._in_table)
+    w = truncate_weights(skew_weights(buffer.log_density[b, e], alpha), buffer.options.max_weight_ratio)
+    return np.bincount(cells[next_index[b]], weights=w, minlength=n_cells), effective_sample_size(w) / w.size
+
+
+def alpha_for_ess(log_q: np.ndarray, ess_fraction: float) -> float:
+    """The skew alpha < 0 at which q^alpha over ``log_q`` has ESS ``ess_fraction`` of the states (bisection)."""
+    from sb3_skewfit.skew import effective_sample_size, skew_weights
+
+    def ess(alpha: float) -> float:
+        return effective_sample_size(skew_weights(log_q, alpha)) / log_q.size
+
+    low, high = -1e3, 0.0  # ESS falls as alpha goes down
+    for _ in range(100):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if ess(mid) < ess_fraction else (low, mid)
+    return 0.5 * (low + high)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -132,6 +160,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--train-batches", type=int, default=1000)
     parser.add_argument("--alpha", type=float, default=-0.5, help="the skew (Table 3: door -1/2, pusher and pickup -1)")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument(
+        "--spread-ess",
+        type=float,
+        default=0.35,
+        help="also compare at the alpha whose p_skewed has this ESS fraction under the first full refresh "
+        "(a spread p_skewed, as the door's final buffer after RL: 0.32-0.39); 0 turns it off",
+    )
     add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(args.threads)
@@ -150,15 +185,26 @@ def main(argv: list[str] | None = None) -> None:
         f"by the true state (entries {index} of the state goal, {bins} bins per entry). TV: total variation of the",
         "goal histogram (200K SIR draws) to the first full refresh's; 'full (again)' is a second full refresh of",
         "the same VAE, the estimator's own noise. ESS fraction: ESS / states p_skewed is built over.",
-        "",
-        "| stored frames | refresh | M | time (s) | log q part (s) | TV to full | ESS fraction |",
-        "|---:|---|---:|---:|---:|---:|---:|",
     ]
+    if args.spread_ess > 0:
+        lines += [
+            f"Spread: the same refreshes' log q at the alpha whose p_skewed has ESS {args.spread_ess:g} of the states",
+            "under the first full refresh of each size (alpha in the column); TV and ESS of the exact distribution",
+            "SIR draws from (no sampling noise), binned the same way.",
+        ]
+    header = "| stored frames | refresh | M | time (s) | log q part (s) | TV to full | ESS fraction |"
+    rule = "|---:|---|---:|---:|---:|---:|---:|"
+    if args.spread_ess > 0:
+        header += " spread: alpha | spread: TV to full | spread: ESS fraction |"
+        rule += "---:|---:|---:|"
+    lines += ["", header, rule]
+    cells = state_cells(states, bins)
+    n_cells = bins ** len(index)
     for size in args.sizes:
         buffer, next_index = fill(size, base, args.latent_dim, args.n_samples, args.alpha)
         buffer.refresh(vae, skew=False)  # the latents under this VAE, so that each timed refresh re-encodes alike
         rows = [("full", None), ("full (again)", None)] + [(f"M = {m}", m) for m in args.candidates if m < size]
-        reference = None
+        reference = spread_reference = spread_alpha = None
         for label, m in rows:
             buffer.density_candidates = m
             t = time.perf_counter()
@@ -167,13 +213,21 @@ def main(argv: list[str] | None = None) -> None:
             t = time.perf_counter()
             buffer.reencode(vae)
             encode_s = time.perf_counter() - t
-            hist = goal_histogram(buffer, next_index, states, bins)
+            hist = goal_histogram(buffer, next_index, cells, n_cells)
             reference = hist if reference is None else reference
             tv = 0.5 * np.abs(hist - reference).sum()
-            lines.append(
+            line = (
                 f"| {size} | {label} | {m or size} | {seconds:.1f} | {max(seconds - encode_s, 0.0):.1f} | "
                 f"{tv:.4f} | {stats['ess_fraction']:.3f} |"
             )
+            if args.spread_ess > 0:
+                if spread_alpha is None:
+                    b, e = np.nonzero(buffer._in_table)
+                    spread_alpha = alpha_for_ess(buffer.log_density[b, e], args.spread_ess)
+                spread, spread_ess = skewed_distribution(buffer, next_index, cells, n_cells, spread_alpha)
+                spread_reference = spread if spread_reference is None else spread_reference
+                line += f" {spread_alpha:.4g} | {0.5 * np.abs(spread - spread_reference).sum():.4f} | {spread_ess:.3f} |"
+            lines.append(line)
             print(lines[-1], flush=True)
     emit(lines, args)
 
