@@ -67,8 +67,7 @@ REPORT_ONLY = [
 
 @pytest.mark.parametrize(("command", "report"), REPORT_ONLY)
 def test_a_committed_benchmark_report_is_rebuilt_from_its_committed_raw_results(command, report, tmp_path, monkeypatch):
-    if not os.path.isfile(os.path.join(ROOT, report)):
-        pytest.skip(f"{report} is not committed yet")
+    assert os.path.isfile(os.path.join(ROOT, report)), f"{report} is not committed"
     import runpy
     import sys
 

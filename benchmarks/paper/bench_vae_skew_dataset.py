@@ -236,7 +236,8 @@ def table1(args) -> list[str]:
     if args.report_only:
         return table1_report(json_path)
     data = datasets(args.imbalanced, args.uniform, args.test, seed=0, open_fraction=args.open_fraction)
-    kept = []  # runs of other methods from an earlier invocation with the same settings
+    runs = [(k, s) for s in args.seeds for k in args.methods]
+    kept = []  # the (VAE, seed) runs of an earlier invocation with the same settings that this one does not redo
     if os.path.isfile(json_path):
         with open(json_path) as f:
             earlier = json.load(f)
@@ -244,8 +245,7 @@ def table1(args) -> list[str]:
             earlier["args"].get(k) == getattr(args, k)
             for k in ("batches", "alpha", "refresh_every", "imbalanced", "uniform", "test", "eval_samples", "open_fraction")
         )
-        kept = [r for r in earlier["results"] if same and r["key"] not in args.methods and r["seed"] in args.seeds]
-    runs = [(k, s) for s in args.seeds for k in args.methods]
+        kept = [r for r in earlier["results"] if same and (r["key"], r["seed"]) not in runs]
     with ProcessPoolExecutor(args.jobs) as pool:
         results = kept + list(pool.map(table1_run, *zip(*runs, strict=False), [data] * len(runs), [vars(args)] * len(runs)))
     # Goal samples live beside the JSON (binary): those of kept runs come from the earlier file.
@@ -255,17 +255,19 @@ def table1(args) -> list[str]:
         if "samples" in r:
             samples[f"{r['key']}_seed{r['seed']}"] = np.asarray(r.pop("samples"), dtype=np.uint8)
     np.savez_compressed(samples_path, **samples)
-    shown = [k for k in TABLE1 if f"{k}_seed{args.seeds[0]}" in samples]
-    save_goal_grid([samples[f"{k}_seed{args.seeds[0]}"] for k in shown], table1_grid_path(args.open_fraction))
+    grid_seed = min(r["seed"] for r in results)
+    shown = [k for k in TABLE1 if f"{k}_seed{grid_seed}" in samples]
+    save_goal_grid([samples[f"{k}_seed{grid_seed}"] for k in shown], table1_grid_path(args.open_fraction))
+    earlier_commands = earlier.get("data", {}).get("commands", []) if kept else []
     summary = {
-        "command": command_line(sys.argv[1:]),
+        "commands": [c for c in earlier_commands if c] + [command_line(sys.argv[1:])],
         "machine": f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (CPU, "
         f"1 thread per run, {args.jobs} runs at a time)",
         "imbalanced_size": len(data["imbalanced"]),
         "imbalanced_open_fraction": float((data["imbalanced_angle"] > OPEN_ANGLE).mean()),
         "test_open_fraction": float((data["test_angle"] > OPEN_ANGLE).mean()),
         "uniform_angle_std": float(data["uniform_angle"].std()),
-        "grid_seed": args.seeds[0],
+        "grid_seed": grid_seed,
     }
     with open(json_path, "w") as f:
         json.dump({"args": vars(args), "data": summary, "results": results}, f, indent=1)
@@ -308,7 +310,7 @@ def table1_report(json_path: str) -> list[str]:
     lines = [
         "# Table 1: NLL on uniform Visual Door images of VAEs trained on uniform and imbalanced data",
         "",
-        f"Command: `{data['command']}`",
+        "Commands: " + "; ".join(f"`{c}`" for c in data["commands"]),
         "",
         f"Machine: {data['machine']}.",
         "",
@@ -500,7 +502,7 @@ def main(argv: list[str] | None = None) -> None:
         nargs="+",
         choices=list(TABLE1),
         default=list(TABLE1),
-        help="VAEs to train; the others' results are kept from an earlier run with the same settings",
+        help="VAEs to train; the runs not redone here are kept from the earlier raw results with the same settings",
     )
     t1.add_argument("--jobs", type=int, default=2)
     t1.add_argument(
