@@ -169,6 +169,46 @@ def test_density_candidates_build_p_skewed_by_sir_over_a_uniform_draw():
         make_buffer(density_candidates=1)
 
 
+def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_candidates():
+    full, venv = make_buffer(alpha=-1.0, seed=0, size=1000)
+    some, _ = make_buffer(alpha=-1.0, seed=0, size=1000, venv=venv, density_candidates=300, density_neighbors=3)
+    fill([full, some], venv, 800)
+    model = QuadraticDensity((N_BITS,))
+    full.refresh(model)
+    candidates = some._density_candidates  # the positions the refresh will draw, recorded
+    drawn = []
+    some._density_candidates = lambda n: drawn.append(candidates(n)) or drawn[-1]
+    stats = some.refresh(model)
+    valid = some.valid_slots()
+    b, e = np.unravel_index(valid, some.ep_length.shape)
+    assert stats["n_density_candidates"] == 300 and np.isfinite(some.log_density[b, e]).all()
+    # The candidates keep their estimate; every other state the mean of its 3 nearest candidates' (brute force).
+    points = some._stored("achieved_goal", b, e, next_obs=True)
+    log_q = some.log_density[b, e]
+    table = drawn[0]
+    np.testing.assert_array_equal(log_q[table], full.log_density[b, e][table])
+    rest = np.setdiff1d(np.arange(valid.size), table)
+    d = ((points[rest, None, :] - points[None, table, :]) ** 2).sum(-1)
+    nearest = np.sort(d, axis=1)[:, :3]
+    # Ties at the third distance may pick either neighbour: compare where the 3rd and 4th differ.
+    clear = np.sort(d, axis=1)[:, 3] > nearest[:, 2] + 1e-9
+    expected = full.log_density[b, e][table][np.argsort(d, axis=1, kind="stable")[:, :3]].mean(1)
+    np.testing.assert_allclose(log_q[rest][clear], expected[clear], rtol=1e-6)
+    # p_skewed by SIR over every stored state (q^alpha of the imputed log q), not over the candidates alone.
+    draws = np.ravel_multi_index(some.sample_skewed_slots(300_000), some.ep_length.shape)
+    assert np.isin(draws, valid[rest]).mean() > 0.5
+    freq = np.bincount(draws, minlength=some.ep_length.size)[valid] / draws.size
+    np.testing.assert_allclose(freq, skew_weights(log_q, -1.0), atol=0.003)
+    assert stats["ess_fraction"] == pytest.approx(stats["ess"] / valid.size)
+    # Without candidates (or with M above the buffer) there is nothing to impute: the full refresh.
+    every, _ = make_buffer(alpha=-1.0, seed=0, size=1000, venv=venv, density_candidates=10_000, density_neighbors=3)
+    fill([every], venv, 800)
+    every.refresh(model)
+    np.testing.assert_array_equal(every.log_density, full.log_density)
+    with pytest.raises(ValueError, match="density_neighbors must be None"):
+        make_buffer(density_neighbors=0)
+
+
 class NoisyDensity(QuadraticDensity):
     """log q = -||x||^2 plus Gaussian noise of std ``noise`` nats on every call."""
 

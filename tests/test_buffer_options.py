@@ -32,6 +32,7 @@ OPTION_ATTRIBUTES = (
     "max_weight_ratio",
     "estimator_noise_samples",
     "density_candidates",
+    "density_neighbors",
     "hazan_lambda",
 )
 
@@ -55,6 +56,8 @@ BAD_OPTIONS = [
     ("estimator_noise_samples", 1.5, r"estimator_noise_samples must be an integer >= 0"),
     ("density_candidates", 1, r"density_candidates must be None \(every stored state\) or an integer >= 2"),
     ("density_candidates", True, r"density_candidates must be None"),
+    ("density_neighbors", 0, r"density_neighbors must be None \(p_skewed over the candidates alone\) or an integer >= 1"),
+    ("density_neighbors", 2.0, r"density_neighbors must be None"),
     ("seed", -1, r"seed must be None or a seed of numpy.random.default_rng"),
     ("seed", 1.5, r"seed must be None or a seed of numpy.random.default_rng"),
     ("hazan_lambda", -1.0, r"hazan_lambda must be a finite number >= 0"),

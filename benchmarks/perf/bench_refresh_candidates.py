@@ -154,6 +154,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--env", default="SkewFit/VisualDoor-v0", choices=list(TRUE_STATE))
     parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 50_000, 100_000], help="stored frames")
     parser.add_argument("--candidates", type=int, nargs="+", default=[5_000, 10_000, 20_000], help="values of M")
+    parser.add_argument(
+        "--neighbors",
+        type=int,
+        nargs="*",
+        default=[5],
+        help="values of k (density_neighbors): each M also with the other states' log q from their k nearest candidates",
+    )
     parser.add_argument("--real-frames", type=int, default=5000)
     parser.add_argument("--n-samples", type=int, default=10, help="N of the IWAE estimate (App. C.1: 10)")
     parser.add_argument("--latent-dim", type=int, default=16)
@@ -184,7 +191,9 @@ def main(argv: list[str] | None = None) -> None:
         f"{args.real_frames} rendered frames, the VAE trained {args.train_batches} batches of 64 on them; goals binned",
         f"by the true state (entries {index} of the state goal, {bins} bins per entry). TV: total variation of the",
         "goal histogram (200K SIR draws) to the first full refresh's; 'full (again)' is a second full refresh of",
-        "the same VAE, the estimator's own noise. ESS fraction: ESS / states p_skewed is built over.",
+        "the same VAE, the estimator's own noise. 'k = K': the states that are not candidates get the mean log q of",
+        "their K nearest candidates (latent space; `density_neighbors`) and p_skewed covers every stored state.",
+        "ESS fraction: ESS / states p_skewed is built over.",
     ]
     if args.spread_ess > 0:
         lines += [
@@ -203,10 +212,13 @@ def main(argv: list[str] | None = None) -> None:
     for size in args.sizes:
         buffer, next_index = fill(size, base, args.latent_dim, args.n_samples, args.alpha)
         buffer.refresh(vae, skew=False)  # the latents under this VAE, so that each timed refresh re-encodes alike
-        rows = [("full", None), ("full (again)", None)] + [(f"M = {m}", m) for m in args.candidates if m < size]
+        rows = [("full", None, None), ("full (again)", None, None)]
+        for m in (m for m in args.candidates if m < size):
+            rows += [(f"M = {m}", m, None)] + [(f"M = {m}, k = {k}", m, k) for k in args.neighbors]
         reference = spread_reference = spread_alpha = None
-        for label, m in rows:
+        for label, m, k in rows:
             buffer.density_candidates = m
+            buffer.density_neighbors = k
             t = time.perf_counter()
             stats = buffer.refresh(vae)
             seconds = time.perf_counter() - t

@@ -120,6 +120,12 @@ def _check_density_candidates(name: str, value: Any) -> int | None:
     return _strict_integer(name, value, 2, "None (every stored state) or an integer >= 2 (states per refresh)")
 
 
+def _check_density_neighbors(name: str, value: Any) -> int | None:
+    if value is None:
+        return None
+    return _strict_integer(name, value, 1, "None (p_skewed over the candidates alone) or an integer >= 1 (neighbours)")
+
+
 def _check_seed(name: str, value: Any) -> Any:
     """None or anything :func:`numpy.random.default_rng` takes as a seed (an integer >= 0, ...)."""
     if value is not None:
@@ -205,6 +211,14 @@ class SkewFitReplayBufferOptions:
     SIR over them (consistent with Eq. 3 over the whole buffer as M grows; latents are still
     re-encoded for every frame); the others keep their last estimate. None (default): every stored
     state, as the paper"""
+    density_neighbors: int | None = option(None, _check_density_neighbors)
+    """k, with ``density_candidates``: every stored state that is not a candidate gets as log q the
+    mean of the estimates of its k nearest candidates (Euclidean, in the achieved-goal space: the
+    state, or the latent of the frame), and p_skewed is built by SIR over every stored state, not
+    over the candidates alone (:func:`~sb3_skewfit.skew.impute_log_density`). Not in the paper: it
+    makes the goal distribution of a refresh with M candidates as close to the full refresh's as the
+    estimator's own noise ("A refresh whose log q cost does not grow" on the measurements page).
+    None (default): p_skewed over the M candidates"""
     seed: int | None = option(None, _check_seed)
     """seed of the buffer's random generator (SIR draws, skewed and prior goals); None derives one
     from the state of numpy's global RNG (which SB3 seeds from the model's seed before it builds the

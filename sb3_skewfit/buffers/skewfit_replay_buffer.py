@@ -47,6 +47,7 @@ from sb3_skewfit.skew import (
     SIRSampler,
     count_unusable,
     effective_sample_size,
+    impute_log_density,
     skew_weights,
     skewed_tv,
     truncate_weights,
@@ -91,6 +92,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     max_weight_ratio = OptionAttribute[float | None]()
     estimator_noise_samples = OptionAttribute[int]()
     density_candidates = OptionAttribute[int | None]()
+    density_neighbors = OptionAttribute[int | None]()
     hazan_lambda = OptionAttribute[float]()
 
     @property
@@ -136,6 +138,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         max_weight_ratio: float | None = None,
         estimator_noise_samples: int = 1024,
         density_candidates: int | None = None,
+        density_neighbors: int | None = None,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -160,6 +163,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             max_weight_ratio=max_weight_ratio,
             estimator_noise_samples=estimator_noise_samples,
             density_candidates=density_candidates,
+            density_neighbors=density_neighbors,
             seed=seed,
             hazan_lambda=hazan_lambda,
             n_sampled_goal=n_sampled_goal,
@@ -265,7 +269,10 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
                 log_q = None
             if self.skew_active:
                 assert log_q is not None
-                w = truncate_weights(skew_weights(log_q, self.options.alpha), self.options.max_weight_ratio)
+                table_log_q = log_q
+                if self.options.density_neighbors is not None and table.size < valid.size:
+                    table, table_log_q = self._impute_log_density(b_idx, e_idx, table, log_q)
+                w = truncate_weights(skew_weights(table_log_q, self.options.alpha), self.options.max_weight_ratio)
                 self._sir = SIRSampler(valid[table], w)
                 # ESS over the table's slots, as a fraction: the estimate of the buffer's fraction.
                 stats["ess_fraction"] = effective_sample_size(w) / table.size
@@ -326,6 +333,22 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         stats = skewed_tv("estimator_noise", log_q[pick], again, self.options.alpha, self.options.max_weight_ratio)
         stats.pop("estimator_noise_slots", None)
         return {**stats, "log_density_noise": float(np.mean(np.abs(log_q[pick] - again)))}
+
+    def _impute_log_density(
+        self, b_idx: np.ndarray, e_idx: np.ndarray, table: np.ndarray, log_q: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """log q of every valid slot (``b_idx``, ``e_idx``): the candidates' (positions ``table``)
+        estimates ``log_q``, every other slot the mean of its ``density_neighbors`` nearest
+        candidates' in the achieved-goal space. Stored in ``log_density``; returns (all positions, log q)."""
+        k = int(self.options.density_neighbors)  # type: ignore[arg-type]
+        rest = np.ones(b_idx.size, dtype=bool)
+        rest[table] = False
+        points = self._stored("achieved_goal", b_idx, e_idx, next_obs=True).reshape(b_idx.size, -1)
+        every = np.empty(b_idx.size, dtype=np.float64)
+        every[table] = log_q
+        every[rest] = impute_log_density(points[table], log_q, points[rest], k)
+        self.log_density[b_idx[rest], e_idx[rest]] = every[rest]
+        return np.arange(b_idx.size), every
 
     def _density_candidates(self, n_valid: int) -> np.ndarray:
         """Positions (into the valid slots) whose log q a refresh estimates: all, or M uniform."""
