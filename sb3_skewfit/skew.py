@@ -72,33 +72,6 @@ def count_unusable(log_density: np.ndarray) -> int:
     return int(np.count_nonzero(np.isnan(log_q) | (log_q == np.inf)))
 
 
-def impute_log_density(points: np.ndarray, log_density: np.ndarray, queries: np.ndarray, k: int) -> np.ndarray:
-    """log q of ``queries`` as the mean of the estimates of their ``k`` nearest ``points`` (Euclidean).
-
-    The log densities of the states a refresh did not estimate, from those it did (the buffer's
-    ``density_neighbors``). Points whose estimate is NaN or infinite are left out; with none left
-    every query gets NaN (no skew weight, as :func:`skew_log_weights` treats it).
-
-    :param points: (M, d) states (or latents) whose log q was estimated
-    :param log_density: (M,) their estimates
-    :param queries: (Q, d) states to impute
-    :param k: neighbours averaged (at most the usable points)
-    :return: (Q,) float64 log densities
-    """
-    from scipy.spatial import cKDTree
-
-    points = np.asarray(points, dtype=np.float64).reshape(len(log_density), -1)
-    queries = np.asarray(queries, dtype=np.float64).reshape(len(queries), points.shape[1])
-    log_q = np.asarray(log_density, dtype=np.float64)
-    usable = np.isfinite(log_q)
-    if not usable.any() or len(queries) == 0:
-        return np.full(len(queries), np.nan)
-    points, log_q = points[usable], log_q[usable]
-    k = min(int(k), len(log_q))
-    _, nearest = cKDTree(points).query(queries, k=k)
-    return log_q[np.asarray(nearest).reshape(len(queries), k)].mean(axis=1)
-
-
 def skew_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
     """Normalised skew weights w_i = q_i^alpha / sum_j q_j^alpha (Eq. 3); alpha = 0 gives uniform.
 

@@ -8,6 +8,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers import SkewFitReplayBuffer
+from sb3_skewfit.buffers.density_model import impute_log_density
 from sb3_skewfit.skew import skew_weights
 
 
@@ -207,6 +208,22 @@ def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_cand
     np.testing.assert_array_equal(every.log_density, full.log_density)
     with pytest.raises(ValueError, match="density_neighbors must be None"):
         make_buffer(density_neighbors=0)
+
+
+def test_impute_log_density_averages_the_k_nearest_usable_estimates():
+    points = np.array([[0.0], [1.0], [3.0], [10.0]])
+    log_q = np.array([-1.0, -2.0, -4.0, np.nan])  # the NaN estimate is never a neighbour
+    queries = np.array([[0.2], [2.9], [9.0]])
+    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 1), [-1.0, -4.0, -4.0])
+    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 2), [-1.5, -3.0, -3.0])
+    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 9), [-7 / 3] * 3)  # k above the usable
+    assert np.isnan(impute_log_density(points[3:], log_q[3:], queries, 1)).all()
+    assert impute_log_density(points, log_q, np.empty((0, 1)), 2).shape == (0,)
+    # Chunked as one block.
+    many = np.random.default_rng(0).uniform(0, 10, size=(50, 1))
+    np.testing.assert_array_equal(
+        impute_log_density(points, log_q, many, 2, chunk_size=7), impute_log_density(points, log_q, many, 2)
+    )
 
 
 class NoisyDensity(QuadraticDensity):

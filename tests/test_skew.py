@@ -150,16 +150,3 @@ def test_lemma_a3_entropy_increases_to_uniform(alpha):
     assert entropies[-1] == pytest.approx(math.log(30), abs=1e-6)
     if alpha > 0:
         assert entropies[1] < math.log(30) - 1e-3  # it is a gradual process, not one step
-
-
-def test_impute_log_density_averages_the_k_nearest_usable_estimates():
-    from sb3_skewfit.skew import impute_log_density
-
-    points = np.array([[0.0], [1.0], [3.0], [10.0]])
-    log_q = np.array([-1.0, -2.0, -4.0, np.nan])  # the NaN estimate is never a neighbour
-    queries = np.array([[0.2], [2.9], [9.0]])
-    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 1), [-1.0, -4.0, -4.0])
-    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 2), [-1.5, -3.0, -3.0])
-    np.testing.assert_array_equal(impute_log_density(points, log_q, queries, 9), [-7 / 3] * 3)  # k above the usable
-    assert np.isnan(impute_log_density(points[3:], log_q[3:], queries, 1)).all()
-    assert impute_log_density(points, log_q, np.empty((0, 1)), 2).shape == (0,)

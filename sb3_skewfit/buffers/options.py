@@ -215,7 +215,7 @@ class SkewFitReplayBufferOptions:
     """k, with ``density_candidates``: every stored state that is not a candidate gets as log q the
     mean of the estimates of its k nearest candidates (Euclidean, in the achieved-goal space: the
     state, or the latent of the frame), and p_skewed is built by SIR over every stored state, not
-    over the candidates alone (:func:`~sb3_skewfit.skew.impute_log_density`). Not in the paper: it
+    over the candidates alone (:func:`~sb3_skewfit.buffers.density_model.impute_log_density`). Not in the paper: it
     makes the goal distribution of a refresh with M candidates as close to the full refresh's as the
     estimator's own noise ("A refresh whose log q cost does not grow" on the measurements page).
     None (default): p_skewed over the M candidates"""

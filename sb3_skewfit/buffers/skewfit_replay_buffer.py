@@ -40,14 +40,13 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
-from sb3_skewfit.buffers.density_model import DensityModel
+from sb3_skewfit.buffers.density_model import DensityModel, impute_log_density
 from sb3_skewfit.buffers.options import OptionAttribute, SkewFitReplayBufferOptions
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.skew import (
     SIRSampler,
     count_unusable,
     effective_sample_size,
-    impute_log_density,
     skew_weights,
     skewed_tv,
     truncate_weights,
