@@ -174,6 +174,9 @@ def main(argv: list[str] | None = None) -> None:
         help="also compare at the alpha whose p_skewed has this ESS fraction under the first full refresh "
         "(a spread p_skewed, as the door's final buffer after RL: 0.32-0.39); 0 turns it off",
     )
+    parser.add_argument(
+        "--coverage-only", action="store_true", help="only say how the rendered frames spread over the true-state cells"
+    )
     add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(args.threads)
@@ -182,6 +185,15 @@ def main(argv: list[str] | None = None) -> None:
 
     index, bins = TRUE_STATE[args.env]
     base, states = rendered(args.env, args.real_frames)
+    counts = np.bincount(state_cells(states, bins), minlength=bins ** len(index))
+    coverage = (
+        f"The rendered frames occupy {int((counts > 0).sum())} of the {counts.size} true-state cells, the largest "
+        f"holding {counts.max() / counts.sum():.0%} of them; the object moved by more than 1 cm from its first "
+        f"position in {float((np.abs(states - states[0]).max(1) > 0.01).mean()):.0%} of them."
+    )
+    if args.coverage_only:
+        emit([f"{args.env}: {coverage}"], args)
+        return
     vae = train_vae(ConvVAE(latent_dim=args.latent_dim), base, args.train_batches)
     lines = [
         f"### {args.env}: refresh with M candidates against the full refresh",
@@ -194,6 +206,7 @@ def main(argv: list[str] | None = None) -> None:
         "the same VAE, the estimator's own noise. 'k = K': the states that are not candidates get the mean log q of",
         "their K nearest candidates (latent space; `density_neighbors`) and p_skewed covers every stored state.",
         "ESS fraction: ESS / states p_skewed is built over.",
+        coverage,
     ]
     if args.spread_ess > 0:
         lines += [
