@@ -78,7 +78,7 @@ for path in sys.argv[1:]:
         status = e.code or 0
     except BaseException:
         status = traceback.format_exc()[-3000:]
-    results[path] = {"status": status, "stdout": out.getvalue()[-2000:]}
+    results[path] = {"status": status, "stdout": out.getvalue()[:2000]}  # the usage line comes first
 print("RESULTS" + json.dumps(results))
 """
 
