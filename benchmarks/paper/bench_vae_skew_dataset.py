@@ -224,10 +224,14 @@ def nearest_angles(samples: np.ndarray, images: np.ndarray, angles: np.ndarray) 
     return angles[d.argmin(axis=1)]
 
 
+def dataset_suffix(open_fraction: float | None) -> str:
+    """The file-name suffix of one Table 1 dataset: ``""`` (the random policy's frames) or ``_open<f>``."""
+    return "" if open_fraction is None else f"_open{open_fraction:g}"
+
+
 def table1_json_path(open_fraction: float | None) -> str:
     """The raw results of one Table 1 dataset: ``vae_skew_table1[_open<f>].json`` in benchmarks/results."""
-    suffix = "" if open_fraction is None else f"_open{open_fraction:g}"
-    return os.path.join(RESULTS, f"vae_skew_table1{suffix}.json")
+    return os.path.join(RESULTS, f"vae_skew_table1{dataset_suffix(open_fraction)}.json")
 
 
 def table1(args) -> list[str]:
@@ -275,8 +279,7 @@ def table1(args) -> list[str]:
 
 
 def table1_grid_path(open_fraction: float | None) -> str:
-    suffix = "" if open_fraction is None else f"_open{open_fraction:g}"
-    return os.path.join(IMAGES, f"vae_skew_goal_samples{suffix}.png")
+    return os.path.join(IMAGES, f"vae_skew_goal_samples{dataset_suffix(open_fraction)}.png")
 
 
 # The paper's ordering (oracle < Skew-Fit < MLE on imbalanced), one difference of NLLs per pair.

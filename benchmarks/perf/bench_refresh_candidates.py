@@ -124,14 +124,20 @@ def goal_histogram(buffer, next_index: np.ndarray, cells: np.ndarray, n_cells: i
     return np.bincount(cells[next_index[b]], minlength=n_cells) / n
 
 
+def table_log_density(buffer) -> tuple[np.ndarray, np.ndarray]:
+    """The slots (one env: their positions) of the buffer's current SIR table and their log q."""
+    b, e = np.nonzero(buffer._in_table)
+    return b, buffer.log_density[b, e]
+
+
 def skewed_distribution(buffer, next_index: np.ndarray, cells: np.ndarray, n_cells: int, alpha: float):
     """The exact distribution SIR draws goals from after the last refresh, had its skew been ``alpha``:
     q^alpha over the slots the refresh estimated (all, or its M candidates), from their log q, binned
     by the true state; and its ESS as a fraction of those slots."""
     from sb3_skewfit.skew import effective_sample_size, skew_weights, truncate_weights
 
-    b, e = np.nonzero(buffer._in_table)
-    w = truncate_weights(skew_weights(buffer.log_density[b, e], alpha), buffer.options.max_weight_ratio)
+    b, log_q = table_log_density(buffer)
+    w = truncate_weights(skew_weights(log_q, alpha), buffer.options.max_weight_ratio)
     return np.bincount(cells[next_index[b]], weights=w, minlength=n_cells), effective_sample_size(w) / w.size
 
 
@@ -247,8 +253,7 @@ def main(argv: list[str] | None = None) -> None:
             )
             if args.spread_ess > 0:
                 if spread_alpha is None:
-                    b, e = np.nonzero(buffer._in_table)
-                    spread_alpha = alpha_for_ess(buffer.log_density[b, e], args.spread_ess)
+                    spread_alpha = alpha_for_ess(table_log_density(buffer)[1], args.spread_ess)
                 spread, spread_ess = skewed_distribution(buffer, next_index, cells, n_cells, spread_alpha)
                 spread_reference = spread if spread_reference is None else spread_reference
                 line += f" {spread_alpha:.4g} | {0.5 * np.abs(spread - spread_reference).sum():.4f} | {spread_ess:.3f} |"
