@@ -13,9 +13,15 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy import stats as _stats
 
 __all__ = ["compare_arms", "format_comparison", "format_summary", "seed_summary"]
+
+
+def _t() -> Any:
+    """Student's t distribution (scipy, imported on first use: a sweep's report needs it, its runner not)."""
+    from scipy import stats
+
+    return stats.t
 
 
 def _values(values: Sequence[float], name: str) -> np.ndarray:
@@ -40,7 +46,7 @@ def seed_summary(values: Sequence[float], confidence: float = 0.95) -> dict[str,
         std = low = high = math.nan
     else:
         std = float(x.std(ddof=1))
-        half = float(_stats.t.ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
+        half = float(_t().ppf(0.5 + confidence / 2, n - 1)) * std / math.sqrt(n)
         low, high = mean - half, mean + half
     return {"n": n, "mean": mean, "std": std, "ci_low": low, "ci_high": high, "confidence": confidence, "values": x.tolist()}
 
@@ -73,8 +79,8 @@ def compare_arms(a: Sequence[float], b: Sequence[float], confidence: float = 0.9
         }
     df = (va + vb) ** 2 / (va**2 / (x.size - 1) + vb**2 / (y.size - 1))
     t = diff / se
-    half = float(_stats.t.ppf(0.5 + confidence / 2, df)) * se
-    p = float(2 * _stats.t.sf(abs(t), df))
+    half = float(_t().ppf(0.5 + confidence / 2, df)) * se
+    p = float(2 * _t().sf(abs(t), df))
     return {**out, "ci_low": diff - half, "ci_high": diff + half, "t": float(t), "df": float(df), "p_value": p}
 
 

@@ -16,7 +16,7 @@ import sys
 import torch
 from stable_baselines3.common import base_class, off_policy_algorithm
 
-from sb3_skewfit.callbacks import checkpoint_sets
+from sb3_skewfit import checkpoint_files
 from sb3_skewfit.zoo.cli import main
 
 
@@ -70,7 +70,7 @@ if __name__ == "__main__":
     elif kind == "model":
         base_class.save_to_zip_file = wrap(kind, call, base_class.save_to_zip_file)
     elif kind == "marker":
-        checkpoint_sets._write_json = wrap(kind, call, checkpoint_sets._write_json)
+        checkpoint_files._write_json = wrap(kind, call, checkpoint_files._write_json)
     elif kind == "vae":
         is_vae = lambda obj, *rest: isinstance(obj, dict) and "state_dict" in obj and "config" in obj  # noqa: E731
         torch.save = wrap(kind, call, torch.save, is_vae)

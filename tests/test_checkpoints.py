@@ -11,7 +11,7 @@ import time
 import pytest
 from cli_helpers import run_cli
 
-from sb3_skewfit.callbacks.checkpoint_sets import atomic_write, complete_sets, final_save
+from sb3_skewfit.checkpoint_files import atomic_write, complete_sets, final_save
 from sb3_skewfit.zoo.resume import remove_leftovers, resolve_resume, set_is_readable
 
 FAST = [

@@ -65,6 +65,8 @@ def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
             "logs",
             "--eval-freq",
             "-1",
+            "--final-eval-episodes",
+            "1",
             "--verbose",
             "0",
             *fast,
@@ -164,6 +166,8 @@ def test_train_then_enjoy_and_resume(tmp_path):
             "0",
             "-i",
             str(run_dir / "rl_model_200_steps.zip"),
+            "--final-eval-episodes",
+            "0",
             *FAST,
         ],
         tmp_path,
@@ -185,6 +189,8 @@ def test_td3_and_mle_variant(tmp_path):
             "logs",
             "--eval-freq",
             "-1",
+            "--final-eval-episodes",
+            "0",
             "--verbose",
             "0",
             *FAST,
@@ -237,7 +243,7 @@ def test_sigterm_saves_then_exits_143_and_resume_takes_that_save(tmp_path):
     import sys
     import time
 
-    from sb3_skewfit.callbacks.checkpoint_sets import complete_sets, final_save
+    from sb3_skewfit.checkpoint_files import complete_sets, final_save
     from sb3_skewfit.zoo.resume import resolve_resume
 
     env = dict(os.environ, PYTHONWARNINGS="ignore")

@@ -10,7 +10,7 @@ import pytest
 from cli_helpers import run_cli
 from test_cli import FAST
 
-from sb3_skewfit.callbacks.checkpoint_sets import complete_sets, final_save
+from sb3_skewfit.checkpoint_files import complete_sets, final_save
 
 # (arguments, part of the message). "{tmp}" is the test's folder, "{run}" a trained run folder.
 CASES = [
@@ -101,6 +101,29 @@ def test_mistake_is_one_line(args, message, trained, tmp_path):
     assert_one_line(result, message)
     if "must be" in message or "SAC / TD3 / TQC" in message or "-f /etc" in message:
         assert os.listdir(tmp_path) == []  # checked before anything is written
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["train", "-n", "0"],
+        ["train", "--algo", "sac", "--keep-checkpoints", "0"],
+        ["train", "--env", "SkewFit/FourRoom-v0"],
+        ["train", "-n", "10", "-f", "/etc/hostname"],
+        ["train", "-n", "10", "-i", "{tmp}/missing.zip"],
+        ["sweep", "--out", "o", "--jobs", "0"],
+    ],
+)
+def test_flag_mistakes_are_caught_before_torch_is_imported(args, tmp_path):
+    """The flags a user mistypes most are checked before torch, SB3 and rl_zoo3 load (seconds)."""
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    probe = (
+        "import sys\nfrom sb3_skewfit.zoo.cli import main\ntry:\n    main(sys.argv[1:])\nexcept SystemExit as e:\n"
+        "    print('exit', e.code, sorted(m for m in ('torch', 'stable_baselines3', 'rl_zoo3') if m in sys.modules))"
+    )
+    result = run_cli(["-c", probe, *args], tmp_path, timeout=120, command=[sys.executable])
+    assert result.stdout.strip().splitlines()[-1] == "exit 2 []", result.stdout + result.stderr[-2000:]
+    assert "error:" in result.stderr and "Traceback" not in result.stderr
 
 
 @pytest.mark.parametrize(

@@ -89,6 +89,7 @@ def test_record_video_of_a_scene_less_env_is_one_line(tmp_path):
     # Four Rooms is not a MuJoCo scene: nothing to image.
     args = ["train", "--env", "SkewFit/FourRooms-v0", "--variant", "her", "-n", "100", "-f", "logs"]
     args += ["--eval-freq", "-1", "--verbose", "0", "--final-eval-episodes", "1", "-params", "learning_starts:50"]
+    args += ["policy_kwargs:dict(net_arch=[32,32])", "batch_size:64"]
     result = run_cli(args, tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     result = run_cli(["record-video", "--env", "SkewFit/FourRooms-v0", "-f", "logs"], tmp_path)

@@ -79,7 +79,7 @@ def claim_run_folder(manager: Any) -> None:
 
 def final_save_writes(manager: Any, model: Any) -> list[tuple[str, str, Callable[[str], Any]]]:
     """The files ``ExperimentManager.save_trained_model`` writes, as ``(key, path, write)`` for
-    :func:`sb3_skewfit.callbacks.checkpoint_sets.write_set`, the model last.
+    :func:`sb3_skewfit.checkpoint_files.write_set`, the model last.
 
     rl_zoo3 writes ``<save_path>/<env_name>.zip`` (``model.save``), with ``save_replay_buffer``
     ``<save_path>/replay_buffer.pkl`` (``model.save_replay_buffer``) and with ``normalize``

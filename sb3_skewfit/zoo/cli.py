@@ -97,20 +97,15 @@ def cmd_train(argv: list[str]) -> None:
     pre.add_argument("--gym-packages", nargs="+", action="extend", default=None)
     pre.add_argument("-h", "--help", action="store_true")
     args, rest = pre.parse_known_args(argv)
-    from sb3_skewfit.zoo import _zoo_compat
-    from sb3_skewfit.zoo.exp_manager import (
-        RunRecord,
-        SkewFitExperimentManager,
-        resume_from,
-        signals_stop_training,
-        stopped_line,
-    )
-
     if args.help:  # rl_zoo3's help follows ours; nothing is resolved or written
+        from sb3_skewfit.zoo import _zoo_compat
+        from sb3_skewfit.zoo.exp_manager import SkewFitExperimentManager
+
         print(TRAIN_HELP)
         print("rl_zoo3 flags (all accepted):\n")
         _zoo_compat.run_train(SkewFitExperimentManager, ["sb3_skewfit train", "--help"])
         return
+    # The flags are checked before torch, SB3 and rl_zoo3 are imported: a mistake costs no wait.
     if args.keep_checkpoints is not None and args.keep_checkpoints < 1:
         raise CLIError(f"--keep-checkpoints must be >= 1 (complete checkpoint sets kept), got {args.keep_checkpoints}")
     if args.n_timesteps == 0 or args.n_timesteps < -1:
@@ -132,7 +127,17 @@ def cmd_train(argv: list[str]) -> None:
     check_writable_folder(args.log_folder, "-f")
     _check_optimize_dependencies(rest)
     if args.trained_agent:
+        from sb3_skewfit.zoo.resume import resume_from
+
         rest = [*rest, "-i", resume_from(args.trained_agent)]
+    from sb3_skewfit.zoo import _zoo_compat
+    from sb3_skewfit.zoo.exp_manager import (
+        RunRecord,
+        SkewFitExperimentManager,
+        signals_stop_training,
+        stopped_line,
+    )
+
     _zoo_compat.name_package_in_params()
     zoo_argv = ["--algo", args.algo, "--env", args.env, "-f", args.log_folder, *rest]
     zoo_argv += ["--gym-packages", *(args.gym_packages or [ENV_PACKAGE]), *_config_argv(args)]
@@ -412,7 +417,7 @@ def main(argv: list[str] | None = None) -> None:
 
 def _error_line(e: Exception, run: Any) -> tuple[str | None, int]:
     """The one line and exit status of an error a user can act on; None for a bug (a traceback)."""
-    from sb3_skewfit.callbacks.checkpoint_sets import WriteFailed, intact_note, no_room_error
+    from sb3_skewfit.checkpoint_files import WriteFailed, intact_note, no_room_error
 
     if isinstance(e, CLIError):
         return str(e), 2

@@ -49,6 +49,8 @@ SUPPORTED_ALGOS = ("sac", "td3", "tqc")
 
 
 def check_algo(algo: str) -> None:
+    if algo in SUPPORTED_ALGOS:
+        return
     from rl_zoo3 import ALGOS
 
     if algo not in ALGOS:

@@ -8,7 +8,7 @@ goals come from a stream independent of the training episodes' goals.
 The run folder is created exclusively (two runs started together never share one), and the save
 at the end (also after SIGTERM / Ctrl-C) is a set as the checkpoints are: ``replay_buffer.pkl``,
 ``vae.pt``, ``<ENV>/vecnormalize.pkl`` and ``<ENV>.zip``, each written atomically, then the marker
-``<ENV>.complete`` (see :mod:`sb3_skewfit.callbacks.checkpoint_sets`)."""
+``<ENV>.complete`` (see :mod:`sb3_skewfit.checkpoint_files`)."""
 
 from __future__ import annotations
 
@@ -26,7 +26,8 @@ from rl_zoo3.exp_manager import ExperimentManager
 
 import sb3_skewfit.policies  # noqa: F401  (the configs' policy_kwargs name its extractor)
 from sb3_skewfit.callbacks import GoalEvalCallback, VAETrainingCallback
-from sb3_skewfit.callbacks.checkpoint_sets import MARKER_SUFFIX, SetCheckpointCallback, newest_complete, write_set
+from sb3_skewfit.callbacks.checkpoint_sets import SetCheckpointCallback
+from sb3_skewfit.checkpoint_files import MARKER_SUFFIX, newest_complete, write_set
 from sb3_skewfit.evaluation import evaluate_goal_reaching, format_goal_reaching
 from sb3_skewfit.seeding import evaluation_seed
 from sb3_skewfit.vae.checkpoint import find_vae_checkpoint
@@ -37,7 +38,7 @@ from sb3_skewfit.zoo._zoo_compat import (
     final_save_writes,
 )
 from sb3_skewfit.zoo.config import CLIError, check_hyperparams
-from sb3_skewfit.zoo.resume import remove_leftovers, replay_buffer_for, resolve_resume
+from sb3_skewfit.zoo.resume import replay_buffer_for
 
 
 @dataclass
@@ -199,29 +200,6 @@ class SkewFitExperimentManager(ExperimentManager):
         # Resumed with its buffer: keep the step count, so the VAE schedule and checkpoint names continue.
         with continued_num_timesteps(model):
             return super().learn(model)
-
-
-def resume_from(path: str) -> str:
-    """``-i PATH``: the model to resume from (the newest complete save of a run folder, final or
-    checkpoint set), after removing the leftovers of killed writes in its folder; one line says
-    which it took, one more if no replay buffer comes with it."""
-    folder = path if os.path.isdir(path) else os.path.dirname(path) or "."
-    removed = remove_leftovers(folder)
-    if removed:
-        size = sum(n for _, n in removed) / 1e6
-        files = f"{len(removed)} temporary file{'s' if len(removed) > 1 else ''}"
-        print(f"removed {files} of an interrupted write ({size:.1f} MB) in {folder}")
-    try:
-        model_path, note = resolve_resume(path, final=True)
-    except ValueError as e:
-        raise CLIError(str(e)) from None
-    print(note)
-    if replay_buffer_for(model_path) is None:
-        print(
-            f"no replay buffer saved with {model_path} (--save-replay-buffer keeps one): "
-            "the step count restarts at 0, with learning_starts random steps first"
-        )
-    return model_path
 
 
 def stopped_line(run: RunRecord | None, signum: int) -> str:

@@ -1,4 +1,4 @@
-"""Resuming from a checkpoint set or final save (:mod:`sb3_skewfit.callbacks.checkpoint_sets`):
+"""Resuming from a checkpoint set or final save (:mod:`sb3_skewfit.checkpoint_files`):
 which save ``-i PATH`` takes, the replay buffer that comes with it, and the removal of the
 temporary files of a write that was killed."""
 
@@ -9,7 +9,8 @@ import pickle
 import re
 import zipfile
 
-from sb3_skewfit.callbacks.checkpoint_sets import MARKER_SUFFIX, complete_sets, final_save
+from sb3_skewfit.checkpoint_files import MARKER_SUFFIX, complete_sets, final_save
+from sb3_skewfit.zoo.config import CLIError
 
 
 def replay_buffer_for(model_path: str) -> str | None:
@@ -170,3 +171,26 @@ def process_alive(pid: int) -> bool:
             return f.read().rsplit(")", 1)[1].split()[0] != "Z"
     except (OSError, IndexError):
         return True
+
+
+def resume_from(path: str) -> str:
+    """``-i PATH``: the model to resume from (the newest complete save of a run folder, final or
+    checkpoint set), after removing the leftovers of killed writes in its folder; one line says
+    which it took, one more if no replay buffer comes with it."""
+    folder = path if os.path.isdir(path) else os.path.dirname(path) or "."
+    removed = remove_leftovers(folder)
+    if removed:
+        size = sum(n for _, n in removed) / 1e6
+        files = f"{len(removed)} temporary file{'s' if len(removed) > 1 else ''}"
+        print(f"removed {files} of an interrupted write ({size:.1f} MB) in {folder}")
+    try:
+        model_path, note = resolve_resume(path, final=True)
+    except ValueError as e:
+        raise CLIError(str(e)) from None
+    print(note)
+    if replay_buffer_for(model_path) is None:
+        print(
+            f"no replay buffer saved with {model_path} (--save-replay-buffer keeps one): "
+            "the step count restarts at 0, with learning_starts random steps first"
+        )
+    return model_path

@@ -11,7 +11,7 @@ A sweep is the product ``algos x envs x variants x overrides x seeds``; each poi
 
 Running the same command again after a crash, a reboot or a stopped machine finishes the sweep
 without redoing work: a run that was interrupted resumes from the newest complete checkpoint set
-of its folder (``--save-freq`` sets, see :mod:`sb3_skewfit.callbacks.checkpoint_sets`), with the remaining steps.
+of its folder (``--save-freq`` sets, see :mod:`sb3_skewfit.checkpoint_files`), with the remaining steps.
 Each run is held by a lock file that its holder refreshes; two sweeps over the same folder share
 the work, and a lock whose holder died (its process is gone, or on another host it has not been
 refreshed for :data:`LOCK_STALE_S` seconds) is taken over.

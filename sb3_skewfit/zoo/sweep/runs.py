@@ -16,7 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from typing import Any
 
-from sb3_skewfit.callbacks.checkpoint_sets import atomic_write, final_save
+from sb3_skewfit.checkpoint_files import atomic_write, final_save
 from sb3_skewfit.zoo.resume import process_alive, resolve_resume
 from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep
 
