@@ -50,7 +50,7 @@ TINY = {
 # Over ~20 s with one thread: SAC and the VAE at the settings they measure.
 SLOW = {
     "perf/bench_table2_throughput.py": "--configs 1t --window 20 --learning-starts 200 --phase skew --batch-size 32 "
-    "--stored-frames 500 --density-candidates 100",
+    "--stored-frames 500 --density-candidates 100 --density-neighbors 1",
     "analysis/bench_skew_stability.py": "--steps 2000 --seeds 0 --jobs 1 --modes alg2_uniform_and_p_skewed "
     "--skewed-batches 5 --out {tmp}/stability.json",
 }

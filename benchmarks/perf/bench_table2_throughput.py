@@ -24,13 +24,14 @@ C.5 schedule 1 trains 1000 VAE batches every 500 steps for the first 5K steps af
 ``--stored-frames N`` times the window at N stored transitions: once the random steps are
 stored, their whole episodes are added again, in order, until the buffer holds N (every copy a
 frame of its own in the frame store, so a refresh re-encodes N distinct frames and, in the skew
-phase, estimates log q of N states, or of ``--density-candidates M`` of them). The transitions are
+phase, estimates log q of N states, or of ``--density-candidates M`` of them; ``--density-neighbors K``
+gives every other stored state the mean log q of its K nearest candidates). The transitions are
 the random policy's, the cost per stored frame is a real one. ``--batch-size`` changes SAC's batch
 (Table 2: 1024).
 
 Usage: python benchmarks/perf/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [--window 500]
        [--learning-starts 10000] [--phase mle|skew] [--stored-frames N] [--density-candidates M]
-       [--batch-size B] [--out FILE [--append]]
+       [--density-neighbors K] [--batch-size B] [--out FILE [--append]]
 """
 
 from __future__ import annotations
@@ -137,6 +138,7 @@ def run(
     stored_frames: int | None = None,
     density_candidates: int | None = None,
     batch_size: int | None = None,
+    density_neighbors: int | None = None,
 ) -> dict[str, float]:
     from stable_baselines3 import SAC
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -159,6 +161,8 @@ def run(
     buffer_kwargs = dict(entry["replay_buffer_kwargs"])
     if density_candidates is not None:
         buffer_kwargs["density_candidates"] = density_candidates
+    if density_neighbors is not None:
+        buffer_kwargs["density_neighbors"] = density_neighbors
     hyperparams = {
         key: entry[key]
         for key in ("buffer_size", "batch_size", "gradient_steps", "train_freq", "learning_rate", "tau", "gamma")
@@ -253,6 +257,12 @@ def main(argv: list[str] | None = None) -> None:
         default=None,
         help="the buffer's density_candidates M (default: the entry's full refresh)",
     )
+    parser.add_argument(
+        "--density-neighbors",
+        type=int,
+        default=None,
+        help="the buffer's density_neighbors K (with --density-candidates; default: none, candidates alone)",
+    )
     parser.add_argument("--batch-size", type=int, default=None, help="SAC's batch (default: the entry's, Table 2's 1024)")
     add_output_args(parser)
     args = parser.parse_args(argv)
@@ -264,15 +274,25 @@ def main(argv: list[str] | None = None) -> None:
         ("--stored-frames", args.stored_frames),
         ("--density-candidates", args.density_candidates),
         ("--batch-size", args.batch_size),
+        ("--density-neighbors", args.density_neighbors),
     ):
         if value is not None and value < 1:
             parser.error(f"{name} must be a positive integer, got {value}")
-    options = dict(stored_frames=args.stored_frames, density_candidates=args.density_candidates, batch_size=args.batch_size)
+    if args.density_neighbors is not None and args.density_candidates is None:
+        parser.error("--density-neighbors needs --density-candidates M (the neighbours are searched among the M)")
+    options = dict(
+        stored_frames=args.stored_frames,
+        density_candidates=args.density_candidates,
+        batch_size=args.batch_size,
+        density_neighbors=args.density_neighbors,
+    )
     results = {
         name: run(CONFIGS[name], args.window, args.learning_starts, args.phase, args.seed, **options) for name in args.configs
     }
     batch = args.batch_size or zoo_entry()["batch_size"]
     refresh = f"log q of M = {args.density_candidates} stored states" if args.density_candidates else "the full refresh"
+    if args.density_neighbors:
+        refresh += f", the others' from their {args.density_neighbors} nearest"
     batches = {"mle": "1000 MLE batches of 64", "skew": "200 skewed batches of 64"}[args.phase]
     lines = [
         f"# Env steps/s at Table 2 settings, SkewFit/VisualDoor-v0, {args.window} steps once training has started",
