@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -61,10 +60,9 @@ class SetCheckpointCallback(CheckpointCallback):
     def _prune(self) -> None:
         if self.keep_last is None:
             return
-        for _, files in complete_sets(self.save_path, self.name_prefix)[self.keep_last :]:
-            steps = re.search(r"_(\d+)_steps", os.path.basename(files["model"]))
-            marker = marker_path(self.save_path, self.name_prefix, int(steps.group(1))) if steps else None
-            if marker is not None and os.path.exists(marker):
+        for steps, files in complete_sets(self.save_path, self.name_prefix)[self.keep_last :]:
+            marker = marker_path(self.save_path, self.name_prefix, steps)
+            if os.path.exists(marker):
                 os.remove(marker)  # first: a set without its marker is incomplete, never half-pruned
             for path in files.values():
                 if os.path.exists(path):
