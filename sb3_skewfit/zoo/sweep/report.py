@@ -315,7 +315,7 @@ def _plot_curves(rows: list[dict[str, Any]], metric: str, path: str) -> str:
             steps = np.asarray(runs[0][0][:n])
             values = np.stack([np.asarray(v[:n]) for _, v in runs])
             mean, std = values.mean(0), values.std(0, ddof=1) if len(runs) > 1 else np.zeros(n)
-            ax.plot(steps, mean, label=f"{label} ({len(runs)} seeds)")
+            ax.plot(steps, mean, label=f"{label} ({len(runs)} seed{'s' if len(runs) != 1 else ''})")
             ax.fill_between(steps, mean - std, mean + std, alpha=0.2)  # sample std over seeds
         ax.set_title(env)
         ax.set_xlabel("env steps")
