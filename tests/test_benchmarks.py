@@ -40,6 +40,7 @@ TINY = {
     "perf/bench_refresh.py": "--frames 300 --real-frames 20 --n-samples 2 --repeats 1 --train-batches 0",
     "perf/bench_refresh_candidates.py": "--sizes 400 --candidates 100 --real-frames 40 --train-batches 2 --n-samples 2",
     "perf/bench_diagnostics_cost.py": "--frames 600 --repeats 1",
+    "perf/bench_encode_chunk.py": "--frames 300 --chunk-sizes 64 256 --threads 1 --repeats 1 --out {tmp}/encode.md",
     "perf/bench_scenes.py": "--ids SkewFit/VisualDoor-v0 --steps 50 --repeats 1 --subproc-envs 0",
     "perf/bench_visual_timed_run.py": "--device cpu --tiny -n 200 --eval-freq 100 --eval-episodes 1 "
     "--log-folder {tmp}/logs --out {tmp}/report.md",
@@ -50,7 +51,7 @@ TINY = {
 # Over ~20 s with one thread: SAC and the VAE at the settings they measure.
 SLOW = {
     "perf/bench_table2_throughput.py": "--configs 1t --window 20 --learning-starts 200 --phase skew --batch-size 32 "
-    "--stored-frames 500 --density-candidates 100 --density-neighbors 1",
+    "--stored-frames 500 --density-candidates 100 --density-neighbors 1 --encode-chunk-size 64",
     "analysis/bench_skew_stability.py": "--steps 2000 --seeds 0 --jobs 1 --modes alg2_uniform_and_p_skewed "
     "--skewed-batches 5 --out {tmp}/stability.json",
 }

@@ -284,6 +284,24 @@ def test_log_prob_chunks_and_generator():
     assert not model.log_prob(torch.as_tensor(x)).requires_grad
 
 
+def test_encode_mean_chunks_on_cpu(monkeypatch):
+    # On CPU the default chunk is ConvVAE.cpu_encode_chunk_size (256), not 8 * default_chunk_size
+    # (2048): 600 frames take 3 encoder calls of at most 256, and the means do not depend on it.
+    model = ConvVAE(latent_dim=4)
+    images = random_images(600)
+    calls = []
+    net = model._encoder_net
+    monkeypatch.setattr(model, "_encoder_net", lambda x: calls.append(len(x)) or net(x))
+    default = model.encode_mean(images)
+    assert calls == [256, 256, 88]
+    calls.clear()
+    torch.testing.assert_close(model.encode_mean(images, chunk_size=600), default)
+    assert calls == [600]
+    assert MlpVAE(2, input_low=-1, input_high=1).cpu_encode_chunk_size is None  # 8 * 4096 per call
+    with pytest.raises(ValueError, match="chunk_size"):
+        model.encode_mean(images, chunk_size=0)
+
+
 def test_log_prob_finite_far_out_of_distribution():
     model = MlpVAE(2, input_low=-10, input_high=10)
     x = torch.tensor([[1e4, -1e4], [1e6, 1e6], [0.0, 0.0], [-10.0, 10.0]])

@@ -27,11 +27,12 @@ frame of its own in the frame store, so a refresh re-encodes N distinct frames a
 phase, estimates log q of N states, or of ``--density-candidates M`` of them; ``--density-neighbors K``
 gives every other stored state the mean log q of its K nearest candidates). The transitions are
 the random policy's, the cost per stored frame is a real one. ``--batch-size`` changes SAC's batch
-(Table 2: 1024).
+(Table 2: 1024). ``--encode-chunk-size`` sets the frames per encoder call of the refresh's
+re-encoding on CPU (``ConvVAE.cpu_encode_chunk_size``; default the package's).
 
 Usage: python benchmarks/perf/bench_table2_throughput.py [--configs 1t 2t 2t-fused] [--window 500]
        [--learning-starts 10000] [--phase mle|skew] [--stored-frames N] [--density-candidates M]
-       [--density-neighbors K] [--batch-size B] [--out FILE [--append]]
+       [--density-neighbors K] [--batch-size B] [--encode-chunk-size C] [--out FILE [--append]]
 """
 
 from __future__ import annotations
@@ -264,6 +265,12 @@ def main(argv: list[str] | None = None) -> None:
         help="the buffer's density_neighbors K (with --density-candidates; default: none, candidates alone)",
     )
     parser.add_argument("--batch-size", type=int, default=None, help="SAC's batch (default: the entry's, Table 2's 1024)")
+    parser.add_argument(
+        "--encode-chunk-size",
+        type=int,
+        default=None,
+        help="frames per encoder call when the refresh re-encodes on CPU (default: ConvVAE.cpu_encode_chunk_size)",
+    )
     add_output_args(parser)
     args = parser.parse_args(argv)
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -275,11 +282,16 @@ def main(argv: list[str] | None = None) -> None:
         ("--density-candidates", args.density_candidates),
         ("--batch-size", args.batch_size),
         ("--density-neighbors", args.density_neighbors),
+        ("--encode-chunk-size", args.encode_chunk_size),
     ):
         if value is not None and value < 1:
             parser.error(f"{name} must be a positive integer, got {value}")
     if args.density_neighbors is not None and args.density_candidates is None:
         parser.error("--density-neighbors needs --density-candidates M (the neighbours are searched among the M)")
+    from sb3_skewfit.vae import ConvVAE
+
+    if args.encode_chunk_size is not None:
+        ConvVAE.cpu_encode_chunk_size = args.encode_chunk_size
     options = dict(
         stored_frames=args.stored_frames,
         density_candidates=args.density_candidates,
@@ -304,7 +316,8 @@ def main(argv: list[str] | None = None) -> None:
         f"{'bfloat16' if native_bfloat16('cpu') else 'float32'}); nothing else running.",
         "",
         f"SAC [400, 300], batch {batch}, 2 gradient steps per env step, N = 10; C.5 schedule 1, phase `{args.phase}` "
-        f"({batches} and a refresh every 500 steps, {refresh}); {args.learning_starts} random steps before the window"
+        f"({batches} and a refresh every 500 steps, {refresh}; re-encoding {ConvVAE.cpu_encode_chunk_size} frames "
+        f"per encoder call); {args.learning_starts} random steps before the window"
         + (f", their episodes added again up to {args.stored_frames} stored transitions." if args.stored_frames else "."),
         "",
         "| | env steps/s | SAC ms / update | SAC gradients | replay sampling | VAE gradients | refresh | rest "

@@ -97,6 +97,9 @@ class VAE(nn.Module, abc.ABC):
     input_shape: tuple[int, ...]
     #: Number of inputs per chunk in :meth:`log_prob` when ``chunk_size`` is not given.
     default_chunk_size: int = 4096
+    #: Inputs per encoder call of :meth:`encode_mean` on CPU when ``chunk_size`` is not given
+    #: (``None``: ``8 * default_chunk_size``, as on other devices).
+    cpu_encode_chunk_size: int | None = None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -194,10 +197,15 @@ class VAE(nn.Module, abc.ABC):
         gradients, in chunks.
 
         :param x: a batch in the data space
-        :param chunk_size: inputs per encoder call (``None``: ``8 * default_chunk_size``)
+        :param chunk_size: inputs per encoder call (``None``: ``cpu_encode_chunk_size`` on CPU where
+            set, else ``8 * default_chunk_size``)
         :return: shape (B, latent_dim), float32, on the model's device
         """
-        step = _check_int("chunk_size", 8 * self.default_chunk_size if chunk_size is None else chunk_size, 1)
+        if chunk_size is None:
+            on_cpu = self.device.type == "cpu"
+            chunk_size = self.cpu_encode_chunk_size if on_cpu else None
+            chunk_size = 8 * self.default_chunk_size if chunk_size is None else chunk_size
+        step = _check_int("chunk_size", chunk_size, 1)
         if len(x) == 0:
             return torch.zeros(0, self.latent_dim, device=self.device)
         return torch.cat([self.encode(x[start : start + step])[0] for start in range(0, len(x), step)])

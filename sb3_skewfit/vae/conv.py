@@ -53,6 +53,9 @@ class ConvVAE(VAE):
 
     default_chunk_size = 256  # 10 x 256 decoded images of 48x48x3 floats: about 70 MB per call
     cpu_chunk_size = 32  # log_prob on CPU: smaller decoder batches stay in cache (benchmarks/RESULTS.md)
+    # encode_mean on CPU: 2x faster than 2048 frames per call on 1 and 2 threads (docs/measurements.md,
+    # "Re-encoding the stored frames: the encoder's chunk on CPU").
+    cpu_encode_chunk_size = 256
 
     def __init__(
         self,
