@@ -100,6 +100,9 @@ class VAE(nn.Module, abc.ABC):
     #: Inputs per encoder call of :meth:`encode_mean` on CPU when ``chunk_size`` is not given
     #: (``None``: ``8 * default_chunk_size``, as on other devices).
     cpu_encode_chunk_size: int | None = None
+    #: Inputs per chunk of :meth:`log_prob` on CPU when ``chunk_size`` is not given (``None``:
+    #: ``default_chunk_size``, as on other devices).
+    cpu_chunk_size: int | None = None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
@@ -202,13 +205,15 @@ class VAE(nn.Module, abc.ABC):
         :return: shape (B, latent_dim), float32, on the model's device
         """
         if chunk_size is None:
-            on_cpu = self.device.type == "cpu"
-            chunk_size = self.cpu_encode_chunk_size if on_cpu else None
-            chunk_size = 8 * self.default_chunk_size if chunk_size is None else chunk_size
+            chunk_size = self._device_chunk_size(self.cpu_encode_chunk_size, 8 * self.default_chunk_size)
         step = _check_int("chunk_size", chunk_size, 1)
         if len(x) == 0:
             return torch.zeros(0, self.latent_dim, device=self.device)
         return torch.cat([self.encode(x[start : start + step])[0] for start in range(0, len(x), step)])
+
+    def _device_chunk_size(self, cpu_size: int | None, default: int) -> int:
+        """A method's default chunk: ``cpu_size`` where the model is on CPU and it is set, else ``default``."""
+        return cpu_size if cpu_size is not None and self.device.type == "cpu" else default
 
     def _encode(self, x_norm: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         mu, logvar = self._encoder_net(x_norm)
@@ -331,9 +336,7 @@ class VAE(nn.Module, abc.ABC):
             raise ValueError(f"estimator must be one of {LOG_PROB_ESTIMATORS}, got {estimator!r}")
         if chunk_size is None:
             # On CPU smaller decoder batches stay in cache (ConvVAE: 2x faster at 32 than 256).
-            on_cpu = self.device.type == "cpu"
-            chunk_size = getattr(self, "cpu_chunk_size", None) if on_cpu else None
-            chunk_size = self.default_chunk_size if chunk_size is None else chunk_size
+            chunk_size = self._device_chunk_size(self.cpu_chunk_size, self.default_chunk_size)
         chunk_size = _check_int("chunk_size", chunk_size, 1)
         n_total = len(x)
         if eps is not None and tuple(eps.shape) != (n_samples, n_total, self.latent_dim):
