@@ -64,6 +64,8 @@ CASES = [
     (["train", "-n", "10", "-params", "gamma.x:1"], "is 0.95, not a dict"),
     (["train", "-n", "10", "--env", "CartPole-v1"], "no hyperparameters for CartPole-v1"),
     (["enjoy", "--env", "SkewFit/Nope-v0"], "unknown --env 'SkewFit/Nope-v0'"),
+    (["train", "--env", "SkewFit/FourRooms-v0#mle"], "use --env SkewFit/FourRooms-v0 --variant mle to train it"),
+    (["record-video", "--env", "SkewFit/VisualDoor-v0#rig"], "--env SkewFit/VisualDoor-v0 to watch or record"),
     (["record-video", "--last-frames", "x.jpg"], "--last-frames must name a .png file"),
     (["record-video", "-f", "nowhere"], "The nowhere/sac folder was not found"),
     (["plot", "nothing"], "log folder nothing does not exist"),

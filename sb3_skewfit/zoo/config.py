@@ -142,6 +142,12 @@ def check_env_id(env_id: str) -> None:
     import sb3_skewfit.envs  # noqa: F401  (registers the SkewFit/ envs)
 
     if env_id not in gym.envs.registry:
+        base, _, variant = env_id.partition("#")
+        if variant and base in gym.envs.registry:
+            raise CLIError(
+                f"--env {env_id!r} names a config entry, not an env: use --env {base} --variant {variant} to train it,"
+                f" --env {base} to watch or record one of its runs"
+            )
         close = difflib.get_close_matches(env_id, list(gym.envs.registry), n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise CLIError(f"unknown --env {env_id!r}: not a registered gymnasium env id{hint}")
