@@ -1,8 +1,14 @@
 # Visual Pusher and Visual Pickup at the paper's settings (Tables 2-3, C.3; C.5 schedule 2), RIG +
 # Skew-Fit (the env id entries) and RIG (#rig), 3 seeds, the first 100K env steps of each run. The
 # 2019 code's curves: pickup 0.04 -> 0.01 m by ~240K steps, pusher 0.10 -> 0.04 m by ~450K, so 100K
-# shows the start of both. One CPU core runs about 4 env steps/s at these settings (7 h per run);
-# checkpoints every 5K steps, and the report reads the evaluations of unfinished runs (partial).
+# shows the start of both. Checkpoints every 5K steps; the report reads the evaluations of
+# unfinished runs (partial).
+# One deviation, for the cost: the refresh estimates log q of M = 10,000 uniformly drawn stored
+# frames and gives every other frame its nearest candidate's (density_neighbors=1; every frame is
+# still re-encoded, so the latent rewards stay exact). At 100K stored frames it makes a run 1.7x
+# faster (7.6 against 4.5 env steps/s on 2 threads, the full refresh 49% of the wall time against
+# 21%) and moves the goals at a spread p_skewed by TV 0.005 from the full refresh's (two full
+# refreshes: 0.001): docs/measurements.md, "At 100K stored frames" and "At a spread p_skewed".
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --report
 name: visual_pusher_pickup_table2
@@ -10,6 +16,8 @@ algos: [sac]
 envs: [SkewFit/VisualPickup-v0, SkewFit/VisualPusher-v0]
 variants: [null, rig]
 seeds: [0, 1, 2]
+overrides:
+  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1"]
 n_timesteps: 100000
 save_freq: 5000
 train_args: ["--eval-freq", "10000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]
