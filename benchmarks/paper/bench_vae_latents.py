@@ -1,21 +1,24 @@
-"""Does the ConvVAE use its latents? beta and the reconstruction term on Visual Door frames.
+"""Does the ConvVAE use its latents? beta and the reconstruction term on a visual task's frames.
 
-Trains a ConvVAE (latent 16, Adam 1e-3, batches of 64) on frames of SkewFit/VisualDoor-v0 under
-random actions (reset-free, so the door opens and closes), once per setting, and reports:
+Trains a ConvVAE (``--latent-dim``, default the task's Table 3 value; Adam 1e-3, batches of 64) on
+frames of ``--env`` (default SkewFit/VisualDoor-v0) under random actions (reset-free, so the door
+opens and closes, the puck is pushed), once per setting, and reports:
 
 - the KL term at the end (nats; ~0 is posterior collapse) and the number of active latents
   (std of the encoder mean over the frames > 0.1);
 - the reconstruction error (per-pixel MSE of the decoded encoder means);
 - how linearly decodable the true state is from the latents: R^2 of a least-squares probe from z
-  to hand x / y / z and door angle, fitted on the first 2/3 of the frames, scored on the rest;
+  to each coordinate of the task's state (door: hand x / y / z and door angle; pusher: hand x / y
+  and puck x / y; pickup: hand y / z and cube y / z), fitted on the first 2/3 of the frames,
+  scored on the rest;
 - the spread of log q over the frames (IWAE, N = 10) and the effective sample size of p_skewed
   for alpha = -0.5 and -1 (what Skew-Fit's SIR would sample from).
 
 A setting is ``REDUCTION:BETA``: ``mean`` is the 2019 code's per-pixel mean squared error,
 ``sum`` the identity-variance Gaussian NLL of App. C.5 (0.5 x the squared error summed over pixels).
 
-Usage: python benchmarks/paper/bench_vae_latents.py [--frames 3000] [--batches 2000]
-    [--settings mean:20 sum:20 sum:1 sum:0.2] [--out FILE [--append]]
+Usage: python benchmarks/paper/bench_vae_latents.py [--env SkewFit/VisualDoor-v0] [--latent-dim 16]
+    [--frames 3000] [--batches 2000] [--settings mean:20 sum:20 sum:1 sum:0.2] [--out FILE [--append]]
 """
 
 from __future__ import annotations
@@ -32,20 +35,28 @@ import torch as th
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
-STATE_NAMES = ("hand x", "hand y", "hand z", "door angle")
+# Per task: the names of the state achieved goal's entries, the object's entries (for the share of
+# frames where it left its first position) and Table 3's latent size.
+TASKS = {
+    "SkewFit/VisualDoor-v0": (("hand x", "hand y", "hand z", "door angle"), [3], 16),
+    "SkewFit/VisualPusher-v0": (("hand x", "hand y", "puck x", "puck y"), [2, 3], 4),
+    "SkewFit/VisualPickup-v0": (("hand y", "hand z", "cube y", "cube z"), [2, 3], 16),
+}
 
 
-def door_frames(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def task_frames(env_id: str, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` frames of ``env_id`` under uniform random actions and the state achieved goal of each."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
     import gymnasium as gym
 
     import sb3_skewfit.envs  # noqa: F401
 
-    env = gym.make("SkewFit/VisualDoor-v0")
+    env = gym.make(env_id)
     env.reset(seed=seed)
     rng = np.random.default_rng(seed)
     frames, states = [], []
     for _ in range(n):
-        obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, size=3))
+        obs, _, term, trunc, info = env.step(rng.uniform(-1, 1, size=env.action_space.shape))
         frames.append(obs["observation"])
         states.append(info["state_achieved_goal"])
         if term or trunc:
@@ -62,14 +73,16 @@ def probe_r2(z: np.ndarray, y: np.ndarray) -> float:
     return float(1.0 - np.mean((pred - y[n_fit:]) ** 2) / np.var(y[n_fit:]))
 
 
-def run(setting: str, frames: np.ndarray, states: np.ndarray, batches: int, seed: int) -> dict[str, float]:
+def run(
+    setting: str, frames: np.ndarray, states: np.ndarray, names: tuple[str, ...], latent_dim: int, batches: int, seed: int
+) -> dict[str, float]:
     from sb3_skewfit.skew import effective_sample_size, skew_weights
     from sb3_skewfit.vae import ConvVAE
 
     reduction, beta = setting.split(":")
     th.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    vae = ConvVAE(latent_dim=16, beta=float(beta), recon_reduction=reduction)
+    vae = ConvVAE(latent_dim=latent_dim, beta=float(beta), recon_reduction=reduction)
     optimizer = th.optim.Adam(vae.parameters(), lr=1e-3)
     data = th.as_tensor(frames)
     start = time.perf_counter()
@@ -89,7 +102,7 @@ def run(setting: str, frames: np.ndarray, states: np.ndarray, batches: int, seed
         "mse": float(np.mean(((recon.astype(np.float64) - frames) / 255.0) ** 2)),
         "seconds": time.perf_counter() - start,
     }
-    for j, name in enumerate(STATE_NAMES):
+    for j, name in enumerate(names):
         out[f"r2 {name}"] = probe_r2(z, states[:, j])
     log_q = vae.log_prob(data[:2000], n_samples=10).numpy().astype(np.float64)
     out["log q std"] = float(log_q.std())
@@ -100,6 +113,8 @@ def run(setting: str, frames: np.ndarray, states: np.ndarray, batches: int, seed
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--env", choices=sorted(TASKS), default="SkewFit/VisualDoor-v0")
+    parser.add_argument("--latent-dim", type=int, default=None, help="default: the task's Table 3 latent size")
     parser.add_argument("--frames", type=int, default=3000)
     parser.add_argument("--batches", type=int, default=2000)
     parser.add_argument("--settings", nargs="+", default=["mean:20", "sum:20", "sum:1", "sum:0.2"])
@@ -107,24 +122,30 @@ def main(argv: list[str] | None = None) -> None:
     add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(1)
-    frames, states = door_frames(args.frames, args.seed)
-    opened = float(np.mean(states[:, 3] > 0.05))
+    names, objects, table3_latent = TASKS[args.env]
+    latent_dim = args.latent_dim or table3_latent
+    frames, states = task_frames(args.env, args.frames, args.seed)
+    moved = np.linalg.norm(states[:, objects] - states[:1, objects], axis=1)
+    # Door: open by more than 0.05 rad; the others: the object more than 1 cm from its first position.
+    what = "Door open (> 0.05 rad)" if args.env.endswith("Door-v0") else "Object moved by more than 1 cm"
+    share = float(np.mean(moved > (0.05 if args.env.endswith("Door-v0") else 0.01)))
     lines = [
-        f"### ConvVAE latents on Visual Door frames: {args.frames} random-action frames, {args.batches} batches of 64",
+        f"### ConvVAE latents on {args.env} frames: {args.frames} random-action frames, {args.batches} batches "
+        f"of 64, latent {latent_dim}",
         "",
         f"Command: `{command_line(argv)}`",
         "",
         f"Machine: {platform.machine()}, {os.cpu_count()} cores, torch {th.__version__} (1 thread, CPU). "
-        f"Door open (> 0.05 rad) in {opened:.0%} of the frames.",
+        f"{what} in {share:.0%} of the frames.",
         "",
         "| loss : beta | KL, nats | active latents | recon MSE | R^2 "
-        + " / ".join(STATE_NAMES)
+        + " / ".join(names)
         + " | log q std, nats | ESS fraction alpha -0.5 / -1 | s |",
         "|---|---:|---:|---:|---|---:|---|---:|",
     ]
     for setting in args.settings:
-        r = run(setting, frames, states, args.batches, args.seed)
-        r2 = " / ".join(f"{r[f'r2 {n}']:.2f}" for n in STATE_NAMES)
+        r = run(setting, frames, states, names, latent_dim, args.batches, args.seed)
+        r2 = " / ".join(f"{r[f'r2 {n}']:.2f}" for n in names)
         lines.append(
             f"| {setting} | {r['kl']:.4f} | {int(r['active'])} | {r['mse']:.4f} | {r2} | {r['log q std']:.2f} | "
             f"{r['ess -0.5']:.4f} / {r['ess -1.0']:.4f} | {r['seconds']:.0f} |"
