@@ -5,10 +5,9 @@
 # unfinished runs (partial).
 # One deviation, for the cost: the refresh estimates log q of M = 10,000 uniformly drawn stored
 # frames and gives every other frame its nearest candidate's (density_neighbors=1; every frame is
-# still re-encoded, so the latent rewards stay exact). At 100K stored frames it makes a run 1.7x
-# faster (7.6 against 4.5 env steps/s on 2 threads, the full refresh 49% of the wall time against
-# 21%) and moves the goals at a spread p_skewed by TV 0.005 from the full refresh's (two full
-# refreshes: 0.001): docs/measurements.md, "At 100K stored frames" and "At a spread p_skewed".
+# still re-encoded, so the latent rewards stay exact). What it saves and how far its goals move from
+# the full refresh's: docs/measurements.md, "At 100K stored frames" and "At a spread p_skewed";
+# listed on docs/deviations.md.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --report
 name: visual_pusher_pickup_table2

@@ -35,12 +35,12 @@ import torch as th
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
 
-# Per task: the names of the state achieved goal's entries, the object's entries (for the share of
-# frames where it left its first position) and Table 3's latent size.
+# Per task: the names of the state achieved goal's entries, Table 3's latent size, the object's
+# entries and how far from its first position the object counts as moved (its label).
 TASKS = {
-    "SkewFit/VisualDoor-v0": (("hand x", "hand y", "hand z", "door angle"), [3], 16),
-    "SkewFit/VisualPusher-v0": (("hand x", "hand y", "puck x", "puck y"), [2, 3], 4),
-    "SkewFit/VisualPickup-v0": (("hand y", "hand z", "cube y", "cube z"), [2, 3], 16),
+    "SkewFit/VisualDoor-v0": (("hand x", "hand y", "hand z", "door angle"), 16, [3], 0.05, "Door open (> 0.05 rad)"),
+    "SkewFit/VisualPusher-v0": (("hand x", "hand y", "puck x", "puck y"), 4, [2, 3], 0.01, "Object moved by more than 1 cm"),
+    "SkewFit/VisualPickup-v0": (("hand y", "hand z", "cube y", "cube z"), 16, [2, 3], 0.01, "Object moved by more than 1 cm"),
 }
 
 
@@ -122,13 +122,10 @@ def main(argv: list[str] | None = None) -> None:
     add_output_args(parser)
     args = parser.parse_args(argv)
     th.set_num_threads(1)
-    names, objects, table3_latent = TASKS[args.env]
+    names, table3_latent, objects, threshold, what = TASKS[args.env]
     latent_dim = args.latent_dim or table3_latent
     frames, states = task_frames(args.env, args.frames, args.seed)
-    moved = np.linalg.norm(states[:, objects] - states[:1, objects], axis=1)
-    # Door: open by more than 0.05 rad; the others: the object more than 1 cm from its first position.
-    what = "Door open (> 0.05 rad)" if args.env.endswith("Door-v0") else "Object moved by more than 1 cm"
-    share = float(np.mean(moved > (0.05 if args.env.endswith("Door-v0") else 0.01)))
+    share = float(np.mean(np.linalg.norm(states[:, objects] - states[:1, objects], axis=1) > threshold))
     lines = [
         f"### ConvVAE latents on {args.env} frames: {args.frames} random-action frames, {args.batches} batches "
         f"of 64, latent {latent_dim}",
