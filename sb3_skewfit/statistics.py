@@ -3,7 +3,9 @@
 Every figure over seeds is reported as the mean, the sample standard deviation (``ddof = 1``) and
 a 95% Student-t confidence interval of the mean, with n; two arms (methods) are compared by the
 difference of their means, its Welch-Satterthwaite 95% interval and Welch's unequal-variance
-t-test (two-sided). With n = 1 the spread and the interval are undefined (NaN), never 0.
+t-test (two-sided). With n = 1 the spread and the interval are undefined (NaN), never 0. A share
+of n draws (how many goals show an open door) gets the Wilson score interval, which stays inside
+[0, 1] and is not empty at a share of 0 or 1.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["compare_arms", "format_comparison", "format_summary", "seed_summary"]
+__all__ = ["compare_arms", "format_comparison", "format_summary", "proportion_interval", "seed_summary"]
 
 
 def _t() -> Any:
@@ -82,6 +84,25 @@ def compare_arms(a: Sequence[float], b: Sequence[float], confidence: float = 0.9
     half = float(_t().ppf(0.5 + confidence / 2, df)) * se
     p = float(2 * _t().sf(abs(t), df))
     return {**out, "ci_low": diff - half, "ci_high": diff + half, "t": float(t), "df": float(df), "p_value": p}
+
+
+def proportion_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    """The Wilson score interval of a share ``successes / n`` of independent draws.
+
+    :param successes: how many of the draws have the property
+    :param n: the number of draws (at least 1)
+    :param confidence: the interval's coverage
+    :return: ``(low, high)``, inside [0, 1]
+    """
+    if n < 1 or not 0 <= successes <= n:
+        raise ValueError(f"proportion_interval: need 0 <= successes <= n and n >= 1, got {successes} of {n}")
+    from scipy import stats
+
+    z = float(stats.norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
 
 
 def format_summary(summary: dict[str, Any], digits: int = 3) -> str:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
+from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, proportion_interval, seed_summary
 from sb3_skewfit.zoo.sweep import Sweep, report
 
 
@@ -27,6 +27,22 @@ def test_seed_summary_is_the_sample_std_and_the_t_interval():
         seed_summary([1.0, float("nan")])
     with pytest.raises(ValueError, match="no values"):
         seed_summary([])
+
+
+def test_proportion_interval_is_the_wilson_score_interval():
+    # 8 of 10 at 95%: the textbook value (Wilson 1927; e.g. Newcombe 1998, method 3: 0.490-0.943).
+    low, high = proportion_interval(8, 10)
+    assert (round(low, 3), round(high, 3)) == (0.490, 0.943)
+    # A share of 0 or 1 still gets an interval of positive width inside [0, 1].
+    low, high = proportion_interval(0, 20)
+    assert low == 0.0 and 0.15 < high < 0.17
+    low, high = proportion_interval(20, 20)
+    assert high == 1.0 and 0.83 < low < 0.85
+    # Symmetric in successes and failures, and narrower with more draws.
+    assert proportion_interval(3, 50) == pytest.approx(tuple(1 - v for v in reversed(proportion_interval(47, 50))))
+    assert np.diff(proportion_interval(500, 1000))[0] < np.diff(proportion_interval(50, 100))[0]
+    with pytest.raises(ValueError, match="successes <= n"):
+        proportion_interval(11, 10)
 
 
 def test_compare_arms_is_welchs_test():

@@ -15,8 +15,11 @@ visited). The true state behind each goal frame is that of its nearest frame (pi
 of the env rendered from known states, uniform over the goal box (``generate_goal_set``). Reported
 per run: the std of the task object's coordinates behind the goals (door angle; puck / object
 position), their normalised histogram entropy over the goal box (1 = uniform; 20 bins per
-coordinate), and for the door the fraction of goals showing an open door (> 0.05 rad). The PNG has
-a row of exploration goals per run, then a row of q_phi^G samples where those differ.
+coordinate), and the share of goals that show the task done part-way (``TASK_SHARE``: the door open
+by more than 0.05 rad, the puck more than 5 cm from its start, the cube more than 3 cm above its rest
+height). The "visited states" row is the same share among the stored frames: the buffer's coverage
+(Sec. 6 asks how many stored states have the puck moved or the cube in the air). The PNG has a row of
+exploration goals per run, then a row of q_phi^G samples where those differ.
 
 Usage: python benchmarks/paper/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
     --runs sac_SkewFit-VisualDoor-v0_rig_default_seed0 sac_SkewFit-VisualDoor-v0_default_default_seed0 \\
@@ -38,7 +41,30 @@ from bench_vae_skew_dataset import nearest_angles
 
 #: State coordinates of the task object (App. D): door angle; puck x, y; object y, z.
 OBJECT_DIMS = {"SkewFit/VisualDoor-v0": [3], "SkewFit/VisualPusher-v0": [2, 3], "SkewFit/VisualPickup-v0": [2, 3]}
+#: Per task: the column's label and the thresholds of "the task done part-way", judged on the
+#: object coordinates above. The pusher's 5 cm is its success radius and well above the resolution of
+#: the nearest reference image (3000 references: a few cm in puck position); the pickup's 3 cm is
+#: the height of its air goals above the resting cube (``PickupEnv.sample_goal``).
+TASK_SHARE = {
+    "SkewFit/VisualDoor-v0": "door open > 0.05 rad",
+    "SkewFit/VisualPusher-v0": "puck > 5 cm from its start",
+    "SkewFit/VisualPickup-v0": "cube > 3 cm above the table",
+}
 OPEN_ANGLE = 0.05  # rad: a door frame shows an open door above this
+PUCK_MOVED = 0.05  # m from the puck's start
+CUBE_LIFTED = 0.03  # m above the cube's rest height
+
+
+def task_done(obj: np.ndarray, env_id: str, start: np.ndarray) -> np.ndarray:
+    """Whether each row of object coordinates ``obj`` shows the task done part-way (``TASK_SHARE``);
+    ``start`` is the object's coordinates at reset (door angle; puck x, y; cube y, z)."""
+    if env_id == "SkewFit/VisualDoor-v0":
+        return obj[:, 0] > OPEN_ANGLE
+    if env_id == "SkewFit/VisualPusher-v0":
+        return np.linalg.norm(obj - start, axis=1) > PUCK_MOVED
+    if env_id == "SkewFit/VisualPickup-v0":
+        return obj[:, 1] > start[1] + CUBE_LIFTED
+    raise ValueError(f"no task share for {env_id}; known: {sorted(TASK_SHARE)}")
 
 
 def run_files(run_dir: str) -> tuple[str, str, str, str, bool]:
@@ -101,11 +127,16 @@ def histogram_entropy(points: np.ndarray, low: np.ndarray, high: np.ndarray, bin
     return float(-(p * np.log(p)).sum() / np.log(bins ** points.shape[1]))
 
 
-def describe(obj: np.ndarray, env_id: str, low: np.ndarray, high: np.ndarray) -> str:
-    """Table cells for the object coordinates ``obj`` behind some goals: std, entropy, open doors."""
+def describe(obj: np.ndarray, env_id: str, low: np.ndarray, high: np.ndarray, start: np.ndarray) -> str:
+    """Table cells for the object coordinates ``obj`` behind some goals: std, entropy, the task's
+    share (``TASK_SHARE``) with its 95% Wilson interval."""
+    from sb3_skewfit.statistics import proportion_interval
+
     std = " / ".join(f"{v:.3f}" for v in obj.std(axis=0))
-    opened = f"{(obj[:, 0] > OPEN_ANGLE).mean():.2f}" if env_id == "SkewFit/VisualDoor-v0" else "-"
-    return f"{std} | {histogram_entropy(obj, low, high):.3f} | {opened}"
+    done = task_done(obj, env_id, start)
+    low_ci, high_ci = proportion_interval(int(done.sum()), len(done))
+    share = f"{TASK_SHARE[env_id]}: {done.mean():.2f} [{low_ci:.2f}, {high_ci:.2f}]"
+    return f"{std} | {histogram_entropy(obj, low, high):.3f} | {share}"
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -130,13 +161,13 @@ def main(argv: list[str] | None = None) -> None:
     from sb3_skewfit.vae import load_vae
 
     th.set_num_threads(1)
-    references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
     lines = [
         f"Command: `{command_line(argv)}`",
         "",
         f"{args.goals} goals per run; true states by the nearest of {args.reference} reference goal images (pixel L2).",
         "",
-        "| run | goals from | object coordinates behind the goals: std | entropy (1 = uniform) | open doors |",
+        "| run | goals from | object coordinates behind the goals: std | entropy (1 = uniform) | task share [95% interval] |",
         "|---|---|---|---:|---:|",
     ]
     rows = []
@@ -149,11 +180,17 @@ def main(argv: list[str] | None = None) -> None:
             env = gym.make(env_id)
             ref = generate_goal_set(env, args.reference, seed=args.seed + 12345)
             base = env.unwrapped
-            references[env_id] = (ref.images, ref.states, np.asarray(base.goal_low), np.asarray(base.goal_high))
+            references[env_id] = (
+                ref.images,
+                ref.states,
+                np.asarray(base.goal_low),
+                np.asarray(base.goal_high),
+                np.asarray(base.initial_state()),
+            )
             env.close()
-        images, states, low, high = references[env_id]
+        images, states, low, high, start = references[env_id]
         dims = OBJECT_DIMS[env_id]
-        low, high = low[dims], high[dims]
+        low, high, start = low[dims], high[dims], start[dims]
         vae, _ = load_vae(vae_path, device="cpu")
         vae.eval()
         buffer = load_from_pkl(buffer_path)
@@ -167,14 +204,13 @@ def main(argv: list[str] | None = None) -> None:
         )
         for name, frames in kinds:
             obj = nearest_angles(frames, images, states)[:, dims]
-            lines.append(f"| {label} | {name} | {describe(obj, env_id, low, high)} |")
+            lines.append(f"| {label} | {name} | {describe(obj, env_id, low, high, start)} |")
             if not name.startswith("visited"):
                 rows.append(frames[: args.row])
-    for env_id, (_, states, low, high) in references.items():
+    for env_id, (_, states, low, high, start) in references.items():
         dims = OBJECT_DIMS[env_id]
-        lines.append(
-            f"| reference: {env_id}'s uniform goals | - | {describe(states[:, dims], env_id, low[dims], high[dims])} |"
-        )
+        cells = describe(states[:, dims], env_id, low[dims], high[dims], start[dims])
+        lines.append(f"| reference: {env_id}'s uniform goals | - | {cells} |")
     emit(lines, args)
     if args.out_png:
         import cv2
