@@ -47,6 +47,8 @@ TINY = {
     "analysis/bench_estimator_noise.py": "--runs {run} --states 200",
     "analysis/bench_skew_truncation.py": "--runs {run} --alphas -2 --ratios none 10",
     "analysis/four_rooms_goal_grid.py": "{sweep} --seed 0 --output {tmp}/grid.png",
+    "paper/bench_goal_proposals.py": "--calibrate SkewFit/VisualDoor-v0 --reference 30 --reference-rollout 30 "
+    "--check-frames 30",
 }
 # Over ~20 s with one thread: SAC and the VAE at the settings they measure.
 SLOW = {
@@ -55,8 +57,8 @@ SLOW = {
     "analysis/bench_skew_stability.py": "--steps 2000 --seeds 0 --jobs 1 --modes alg2_uniform_and_p_skewed "
     "--skewed-batches 5 --out {tmp}/stability.json",
 }
-# Without a tiny form (paper/: reproductions at the paper's sizes, or reading the runs of a sweep):
-# --help only.
+# paper/: reproductions at the paper's sizes, or reading the runs of a sweep: --help, and the tiny
+# form above where a script has one without a trained run.
 HELP_ONLY = {i for i in IDS if i.startswith("paper/")}
 
 # Runs every script's --help in one process (torch and the package load once), each as

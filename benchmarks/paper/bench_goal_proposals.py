@@ -11,19 +11,26 @@ run draws them, by its ``LatentGoalVecEnv`` source:
 
 Where those are not the VAE's own samples, it also decodes prior samples, q_phi^G (what Fig. 12
 shows for both methods). As a reference it draws stored frames uniformly (the states the run
-visited). The true state behind each goal frame is that of its nearest frame (pixel L2) among ``--reference`` goal images
-of the env rendered from known states, uniform over the goal box (``generate_goal_set``). Reported
-per run: the std of the task object's coordinates behind the goals (door angle; puck / object
+visited). The true state behind each goal frame is that of its nearest frame (pixel L2) among
+``--reference`` goal images of the env rendered from known states, uniform over the goal box
+(``generate_goal_set``), and ``--reference-rollout`` frames of a random-action rollout (the object
+near its start, where a short run's visited states lie and uniform goals rarely are). Reported per
+run: the std of the task object's coordinates behind the goals (door angle; puck / object
 position), their normalised histogram entropy over the goal box (1 = uniform; 20 bins per
 coordinate), and the share of goals that show the task done part-way (``TASK_SHARE``: the door open
 by more than 0.05 rad, the puck more than 5 cm from its start, the cube more than 3 cm above its rest
-height). The "visited states" row is the same share among the stored frames: the buffer's coverage
-(Sec. 6 asks how many stored states have the puck moved or the cube in the air). The PNG has a row of
-exploration goals per run, then a row of q_phi^G samples where those differ.
+height). In the "visited states" rows it is the share of the stored frames: the buffer's coverage.
+The PNG has a row of exploration goals per run, then a row of q_phi^G samples where those differ.
+
+The nearest reference is an estimate of the state: each report ends with a calibration row per
+task, ``--check-frames`` frames of a random-action rollout (states known, a seed of their own) whose
+share is computed both ways, true and through their nearest reference, with the agreement of the
+two classifications. ``--calibrate ENV ...`` reports those rows alone, without runs.
 
 Usage: python benchmarks/paper/bench_goal_proposals.py --sweep logs/sweeps/visual_door_table2 \\
     --runs sac_SkewFit-VisualDoor-v0_rig_default_seed0 sac_SkewFit-VisualDoor-v0_default_default_seed0 \\
     --out-png docs/visual_door_goal_proposals.png
+       python benchmarks/paper/bench_goal_proposals.py --calibrate SkewFit/VisualPusher-v0
 """
 
 from __future__ import annotations
@@ -37,6 +44,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit
+from bench_vae_latents import task_frames
 from bench_vae_skew_dataset import nearest_angles
 
 #: State coordinates of the task object (App. D): door angle; puck x, y; object y, z.
@@ -139,33 +147,85 @@ def describe(obj: np.ndarray, env_id: str, low: np.ndarray, high: np.ndarray, st
     return f"{std} | {histogram_entropy(obj, low, high):.3f} | {share}"
 
 
+def reference_set(env_id: str, n: int, rollout: int, seed: int) -> dict[str, np.ndarray]:
+    """The images with known states that goal frames are matched against: ``n`` goal images of
+    ``env_id`` uniform over its goal box and ``rollout`` frames of a random-action rollout (where the
+    visited states of a short run lie: the object near its start, which uniform goals rarely show).
+    Keys: ``images``, ``states`` (both parts), ``goal_states`` (the uniform part), ``low`` /
+    ``high`` (the goal box), ``start`` (the state at reset); states in the env's goal coordinates."""
+    import gymnasium as gym
+
+    from sb3_skewfit.envs.goal_sets import generate_goal_set
+
+    env = gym.make(env_id)
+    ref = generate_goal_set(env, n, seed=seed + 12345)
+    base = env.unwrapped
+    out = {
+        "goal_states": ref.states,
+        "low": np.asarray(base.goal_low),
+        "high": np.asarray(base.goal_high),
+        "start": np.asarray(base.initial_state()),
+    }
+    env.close()
+    images, states = ref.images, ref.states
+    if rollout > 0:
+        frames, visited = task_frames(env_id, rollout, seed=seed + 23456)
+        images, states = np.concatenate([images, frames]), np.concatenate([states, visited])
+    return {**out, "images": images, "states": states}
+
+
+def calibration_row(env_id: str, reference: dict[str, np.ndarray], n: int, seed: int) -> str:
+    """The table row that says how far the nearest reference image is from the truth on ``n``
+    random-action frames with known states (a rollout of their own seed): their true share, the
+    share through their nearest reference, and the fraction of frames both classify alike."""
+    dims, start = OBJECT_DIMS[env_id], reference["start"][OBJECT_DIMS[env_id]]
+    frames, true_states = task_frames(env_id, n, seed=seed + 54321)
+    true = task_done(true_states[:, dims], env_id, start)
+    estimated = task_done(nearest_angles(frames, reference["images"], reference["states"])[:, dims], env_id, start)
+    return (
+        f"| check: {n} random-action frames of {env_id}, states known | true share {true.mean():.2f}; "
+        f"through the nearest reference | - | - | {TASK_SHARE[env_id]}: {estimated.mean():.2f} "
+        f"({(true == estimated).mean():.0%} of frames classified alike) |"
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--sweep", required=True, help="the sweep folder (logs/sweeps/NAME)")
-    parser.add_argument("--runs", nargs="+", required=True, help="run ids (folders under <sweep>/runs)")
+    parser.add_argument("--sweep", default=None, help="the sweep folder (logs/sweeps/NAME)")
+    parser.add_argument("--runs", nargs="+", default=[], help="run ids (folders under <sweep>/runs)")
+    parser.add_argument("--calibrate", nargs="+", default=[], metavar="ENV", help="calibration rows of these envs only")
+    parser.add_argument("--check-frames", type=int, default=1000, help="random-action frames of each calibration row")
     parser.add_argument("--goals", type=int, default=1000, help="goals drawn per run")
     parser.add_argument("--reference", type=int, default=3000, help="reference goal images with known states")
+    parser.add_argument(
+        "--reference-rollout", type=int, default=3000, help="random-action frames with known states added to the reference"
+    )
     parser.add_argument("--row", type=int, default=12, help="goals shown per run in the PNG")
     parser.add_argument("--out-png", default=None, help="write the goal rows here")
     parser.add_argument("--seed", type=int, default=0)
     add_output_args(parser)
     args = parser.parse_args(argv)
+    if bool(args.runs) == bool(args.calibrate) or bool(args.runs) != bool(args.sweep):
+        parser.error("pass --sweep with --runs, or --calibrate ENV ... alone")
+    unknown = sorted(set(args.calibrate) - set(OBJECT_DIMS))
+    if unknown:
+        parser.error(f"--calibrate: no task share for {unknown}; known: {sorted(OBJECT_DIMS)}")
 
-    import gymnasium as gym
     import torch as th
     from stable_baselines3.common.save_util import load_from_pkl
 
     import sb3_skewfit.envs  # noqa: F401  (registers the envs)
     from sb3_skewfit.callbacks import image_grid
-    from sb3_skewfit.envs.goal_sets import generate_goal_set
     from sb3_skewfit.vae import load_vae
 
     th.set_num_threads(1)
-    references: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+    references: dict[str, dict[str, np.ndarray]] = {}
     lines = [
         f"Command: `{command_line(argv)}`",
         "",
-        f"{args.goals} goals per run; true states by the nearest of {args.reference} reference goal images (pixel L2).",
+        (f"{args.goals} goals per run; t" if args.runs else "T")
+        + f"rue states by the nearest (pixel L2) of {args.reference} reference goal images "
+        f"uniform over the goal box and {args.reference_rollout} random-action frames, all with known states.",
         "",
         "| run | goals from | object coordinates behind the goals: std | entropy (1 = uniform) | task share [95% interval] |",
         "|---|---|---|---:|---:|",
@@ -177,20 +237,10 @@ def main(argv: list[str] | None = None) -> None:
         if env_id not in OBJECT_DIMS:
             raise SystemExit(f"run {run_id} is on {env_id}; this script knows {sorted(OBJECT_DIMS)}")
         if env_id not in references:
-            env = gym.make(env_id)
-            ref = generate_goal_set(env, args.reference, seed=args.seed + 12345)
-            base = env.unwrapped
-            references[env_id] = (
-                ref.images,
-                ref.states,
-                np.asarray(base.goal_low),
-                np.asarray(base.goal_high),
-                np.asarray(base.initial_state()),
-            )
-            env.close()
-        images, states, low, high, start = references[env_id]
+            references[env_id] = reference_set(env_id, args.reference, args.reference_rollout, args.seed)
+        reference = references[env_id]
         dims = OBJECT_DIMS[env_id]
-        low, high, start = low[dims], high[dims], start[dims]
+        low, high, start = reference["low"][dims], reference["high"][dims], reference["start"][dims]
         vae, _ = load_vae(vae_path, device="cpu")
         vae.eval()
         buffer = load_from_pkl(buffer_path)
@@ -203,14 +253,20 @@ def main(argv: list[str] | None = None) -> None:
             ("visited states (uniform over the buffer)", np.asarray(buffer.sample_density_data(args.goals, skewed=False)))
         )
         for name, frames in kinds:
-            obj = nearest_angles(frames, images, states)[:, dims]
+            obj = nearest_angles(frames, reference["images"], reference["states"])[:, dims]
             lines.append(f"| {label} | {name} | {describe(obj, env_id, low, high, start)} |")
             if not name.startswith("visited"):
                 rows.append(frames[: args.row])
-    for env_id, (_, states, low, high, start) in references.items():
+    for env_id in args.calibrate:
+        references[env_id] = reference_set(env_id, args.reference, args.reference_rollout, args.seed)
+    for env_id, reference in references.items():
         dims = OBJECT_DIMS[env_id]
-        cells = describe(states[:, dims], env_id, low[dims], high[dims], start[dims])
+        low, high, start = reference["low"][dims], reference["high"][dims], reference["start"][dims]
+        cells = describe(reference["goal_states"][:, dims], env_id, low, high, start)
         lines.append(f"| reference: {env_id}'s uniform goals | - | {cells} |")
+    if args.check_frames > 0:
+        for env_id, reference in references.items():
+            lines.append(calibration_row(env_id, reference, args.check_frames, args.seed))
     emit(lines, args)
     if args.out_png:
         import cv2
