@@ -21,12 +21,14 @@ def command_line(argv: list[str] | None) -> str:
 
 
 def emit(lines: list[str], args: argparse.Namespace) -> str:
-    """Print the report and write it to ``args.out`` (appended with ``args.append``)."""
+    """Print the report and write it to ``args.out`` (appended with ``args.append``, after a blank
+    line, so that a table above it ends where the new report starts)."""
     text = "\n".join(lines)
     print(text)
     if args.out:
+        after = args.append and os.path.exists(args.out) and os.path.getsize(args.out) > 0
         with open(args.out, "a" if args.append else "w") as fh:
-            fh.write(text + "\n")
+            fh.write(("\n" if after else "") + text + "\n")
     return text
 
 
