@@ -9,6 +9,7 @@
 # the full refresh's: docs/measurements.md, "At 100K stored frames" and "At a spread p_skewed";
 # listed on docs/deviations.md.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
+# The pusher's fitted-prior arms (App. C.3): sweeps/visual_pusher_prior.yml, into the same --out folder.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --report
 name: visual_pusher_pickup_table2
 algos: [sac]
