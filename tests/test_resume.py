@@ -165,3 +165,29 @@ def test_failed_vae_save_keeps_the_previous_checkpoint(trained, tmp_path, monkey
     with pytest.raises(OSError, match="disk full"):
         save_vae(path, vae)
     assert digest(path) == good and sorted(os.listdir(tmp_path)) == ["vae.pt"]
+
+
+def test_a_resumed_run_keeps_the_grid_of_its_evaluations_and_saves(tmp_path):
+    """13 steps, then 12 more with reset_num_timesteps=False: saves and evaluations every 5 steps
+    fall at 15, 20, 25 (the fresh run's grid), not at 18 and 23 (counted from the resume)."""
+    import gymnasium as gym
+    from stable_baselines3 import SAC
+
+    from sb3_skewfit.callbacks import GoalEvalCallback
+    from sb3_skewfit.callbacks.checkpoint_sets import SetCheckpointCallback
+
+    model = SAC("MlpPolicy", "Pendulum-v1", learning_starts=1000, seed=0, policy_kwargs=dict(net_arch=[8]))
+    model.learn(13)
+    saves = SetCheckpointCallback(save_freq=5, save_path=str(tmp_path))
+    evals = GoalEvalCallback(
+        gym.make("Pendulum-v1", max_episode_steps=3),
+        eval_freq=5,
+        n_eval_episodes=1,
+        log_path=str(tmp_path / "eval"),
+        verbose=0,
+    )
+    model.learn(12, reset_num_timesteps=False, callback=[saves, evals])
+    assert model.num_timesteps == 25
+    assert list(evals.evaluations_timesteps) == [15, 20, 25]
+    steps = sorted(int(f.split("_")[2]) for f in os.listdir(tmp_path) if f.endswith("_steps.zip"))
+    assert steps == [15, 20, 25]

@@ -28,6 +28,12 @@ class SetCheckpointCallback(CheckpointCallback):
             raise ValueError(f"keep_last must be None or >= 1, got {keep_last!r}")
         self.keep_last = None if keep_last is None else int(keep_last)
 
+    def _on_training_start(self) -> None:
+        super()._on_training_start()
+        # A resumed run (``reset_num_timesteps=False``) keeps the fresh run's grid of saves: steps
+        # are counted from 0, not from the resume (13,963 + 5,000 would save at 18,963, not 15,000).
+        self.n_calls = self.model.num_timesteps // self.model.n_envs
+
     def _on_step(self) -> bool:
         if self.n_calls % self.save_freq == 0:
             self.save_set()

@@ -121,6 +121,12 @@ class GoalEvalCallback(EvalCallback):
             self.callback_on_new_best_model.init_callback(self.model)
         use_training_vae(self.eval_env, self.training_env)
 
+    def _on_training_start(self) -> None:
+        super()._on_training_start()
+        # A resumed run (``reset_num_timesteps=False``) evaluates on the fresh run's grid: steps
+        # are counted from 0, not from the resume, so every run of a sweep has the same curve steps.
+        self.n_calls = self.model.num_timesteps // self.model.n_envs
+
     def _log_success_callback(self, locals_: dict[str, Any], globals_: dict[str, Any]) -> None:
         super()._log_success_callback(locals_, globals_)
         if not locals_["done"]:
