@@ -49,10 +49,10 @@ from bench_vae_skew_dataset import nearest_angles
 
 #: State coordinates of the task object (App. D): door angle; puck x, y; object y, z.
 OBJECT_DIMS = {"SkewFit/VisualDoor-v0": [3], "SkewFit/VisualPusher-v0": [2, 3], "SkewFit/VisualPickup-v0": [2, 3]}
-#: Per task: the column's label and the thresholds of "the task done part-way", judged on the
-#: object coordinates above. The pusher's 5 cm is its success radius and well above the resolution of
-#: the nearest reference image (3000 references: a few cm in puck position); the pickup's 3 cm is
-#: the height of its air goals above the resting cube (``PickupEnv.sample_goal``).
+#: Per task: the label of "the task done part-way" (thresholds below, judged on the object
+#: coordinates above). The pusher's 5 cm is its success radius, above the error of the nearest
+#: reference (the calibration row measures it); the pickup's 3 cm is the height of its air goals
+#: above the resting cube (``PickupEnv.sample_goal``).
 TASK_SHARE = {
     "SkewFit/VisualDoor-v0": "door open > 0.05 rad",
     "SkewFit/VisualPusher-v0": "puck > 5 cm from its start",
