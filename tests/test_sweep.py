@@ -188,6 +188,11 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
     table = open(paths["table"]).read()
     assert "| SkewFit/FourRooms-v0 | sac default | -2 | 1 of 1 |" in table
     assert "| SkewFit/FourRooms-v0 | sac mle | 0 | 1 of 1 |" in table
+    # Every run was resumed (extended from 600): its attempts and evaluation steps are listed.
+    for r in runs:
+        line = next(x for x in table.splitlines() if x.startswith(f"| {r.name} |"))
+        assert line.split(" | ")[1].startswith("fresh;") and "resumed at 600" in line, line
+        assert line.endswith("400, 600, 800 |") or line.endswith("600, 800 |"), line
 
 
 def _free_port():

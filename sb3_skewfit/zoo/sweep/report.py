@@ -212,6 +212,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     else:
         lines.append(f"No run of seeds {', '.join(map(str, sweep.seeds))} has finished yet.")
     lines += _comparison_lines(finals, metrics)
+    lines += _resume_lines(finals)
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
     paths["comparisons"] = os.path.join(folder, f"{stem}_comparisons.json")
@@ -285,6 +286,35 @@ def _comparison_lines(finals: dict[tuple[str, str], list[dict[str, Any]]], metri
     ]
     for c in comparisons:
         lines.append(f"| {c['env']} | {c['method']} | {c['against']} | {_final_label(c['metric'])} | {format_comparison(c)} |")
+    return lines
+
+
+def _attempt_starts(result: dict[str, Any]) -> list[str]:
+    """How each attempt of a finished run began: ``fresh`` or ``resumed at N`` (the step of the save)."""
+    starts = []
+    for attempt in result.get("attempt_log", []):
+        match = re.fullmatch(r"resumed at (\d+) steps", str(attempt.get("start", "")))
+        starts.append(f"resumed at {int(match.group(1)):,}" if match else str(attempt.get("start", "?")))
+    return starts
+
+
+def _resume_lines(finals: dict[tuple[str, str], list[dict[str, Any]]]) -> list[str]:
+    """The finished runs trained in more than one attempt: how each attempt began and the steps of
+    the run's evaluations (a run resumed off its evaluation grid shows it here)."""
+    resumed = [r for results in finals.values() for r in results if len(_attempt_starts(r)) > 1]
+    if not resumed:
+        return []
+    lines = [
+        "",
+        "Runs trained in more than one attempt (each run's `attempts.jsonl`, in its `result.json`): how each "
+        "attempt began, and the steps of the run's evaluations.",
+        "",
+        "| run | attempts | evaluation steps |",
+        "|---|---|---|",
+    ]
+    for r in resumed:
+        steps = ", ".join(f"{int(e['step']):,}" for e in r["evaluations"])
+        lines.append(f"| {r['run_id']} | {'; '.join(_attempt_starts(r))} | {steps or '-'} |")
     return lines
 
 
