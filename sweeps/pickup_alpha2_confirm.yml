@@ -1,7 +1,7 @@
 # SkewFit/Pickup-v0#alpha-2: alpha = -2 with p_skewed capped at 100x (designed from the heights of missed evaluation goals).
 # The setting was chosen on seeds 0-2; seeds 0-4 re-measure it on evaluation goals from the
 # independent stream, seeds 5-9 confirm it on seeds it was not chosen on. 60K steps, as chosen.
-#   sb3_skewfit sweep sweeps/pickup_alpha2_confirm.yml --out /var/tmp/sweeps/pickup_alpha2_confirm            # resumable
+#   sb3_skewfit sweep sweeps/pickup_alpha2_confirm.yml --out /work/sweeps/pickup_alpha2_confirm            # resumable
 #   sb3_skewfit sweep sweeps/pickup_alpha2_confirm.yml --out ... --seeds 5 6 7 8 9 --report --table results_seeds_5-9.md
 name: pickup_alpha2_confirm
 algos: [sac]

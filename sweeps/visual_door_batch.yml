@@ -7,8 +7,8 @@
 # The batch-1024 arm is named "default": its run ids are those of the RIG + Skew-Fit seeds 0-2 of
 # sweeps/visual_door_table2.yml (same entry, steps and flags), so in that sweep's folder the runs
 # it has finished count here and only 512 and 256 are trained.
-#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /var/tmp/sweeps/visual_door_table2            # resumable
-#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /var/tmp/sweeps/visual_door_table2 --report --table results_batch.md
+#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /work/sweeps/visual_door_table2            # resumable
+#   sb3_skewfit sweep sweeps/visual_door_batch.yml --out /work/sweeps/visual_door_table2 --report --table results_batch.md
 name: visual_door_batch
 algos: [sac]
 envs: [SkewFit/VisualDoor-v0]

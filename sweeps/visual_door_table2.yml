@@ -3,7 +3,7 @@
 # RIG with the N(0, I) prior (#rig) and RIG with Alg. 2 l. 3's prior fitted to the encodings
 # (#rig-fitted), 5 seeds, 30K env steps, 100 final episodes on the presampled goal images.
 # One torch thread per run, two runs at a time on two cores; every run checkpoints every 5K steps.
-#   sb3_skewfit sweep sweeps/visual_door_table2.yml --out /var/tmp/sweeps/visual_door_table2   # resumable
+#   sb3_skewfit sweep sweeps/visual_door_table2.yml --out /work/sweeps/visual_door_table2   # resumable
 #   sb3_skewfit sweep sweeps/visual_door_table2.yml --out ... --report                        # table, raw data, curves
 name: visual_door_table2
 algos: [sac]
