@@ -301,7 +301,7 @@ def _attempt_starts(result: dict[str, Any]) -> list[str]:
 def _resume_lines(finals: dict[tuple[str, str], list[dict[str, Any]]]) -> list[str]:
     """The finished runs trained in more than one attempt: how each attempt began and the steps of
     the run's evaluations (a run resumed off its evaluation grid shows it here)."""
-    resumed = [r for results in finals.values() for r in results if len(_attempt_starts(r)) > 1]
+    resumed = [(r, starts) for results in finals.values() for r in results if len(starts := _attempt_starts(r)) > 1]
     if not resumed:
         return []
     lines = [
@@ -312,9 +312,9 @@ def _resume_lines(finals: dict[tuple[str, str], list[dict[str, Any]]]) -> list[s
         "| run | attempts | evaluation steps |",
         "|---|---|---|",
     ]
-    for r in resumed:
+    for r, starts in resumed:
         steps = ", ".join(f"{int(e['step']):,}" for e in r["evaluations"])
-        lines.append(f"| {r['run_id']} | {'; '.join(_attempt_starts(r))} | {steps or '-'} |")
+        lines.append(f"| {r['run_id']} | {'; '.join(starts)} | {steps or '-'} |")
     return lines
 
 
