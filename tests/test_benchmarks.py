@@ -39,6 +39,8 @@ TINY = {
     "perf/bench_frames.py": "--size 300 --real-steps 100",
     "perf/bench_refresh.py": "--frames 300 --real-frames 20 --n-samples 2 --repeats 1 --train-batches 0",
     "perf/bench_refresh_candidates.py": "--sizes 400 --candidates 100 --real-frames 40 --train-batches 2 --n-samples 2",
+    "perf/bench_refresh_staleness.py": "--sweep {sweep} --runs sac_SkewFit-FourRooms-v0_default_default_seed0 --age 0 "
+    "--candidates 50 --fewer-samples 1 --out {tmp}/staleness.md",
     "perf/bench_diagnostics_cost.py": "--frames 600 --repeats 1",
     "perf/bench_encode_chunk.py": "--frames 300 --chunk-sizes 64 256 --threads 1 --repeats 1 --out {tmp}/encode.md",
     "perf/bench_scenes.py": "--ids SkewFit/VisualDoor-v0 --steps 50 --repeats 1 --subproc-envs 0",
@@ -218,3 +220,32 @@ def test_benchmark_tiny_run(script, tmp_path, request):
 @pytest.mark.parametrize("script", sorted(SLOW))
 def test_benchmark_tiny_run_slow(script, tmp_path, request):
     run_tiny(script, SLOW[script], tmp_path, request)
+
+
+def test_refresh_staleness_summary_divides_by_each_runs_noise(tmp_path, monkeypatch):
+    """``bench_refresh_staleness.py --summarize``: each run's TV over its own "full (again)" row,
+    ranged over the runs of one env and --age."""
+    for folder in (BENCHMARKS, BENCHMARKS / "paper", BENCHMARKS / "perf"):
+        monkeypatch.syspath_prepend(str(folder))
+    summarize = importlib.import_module("bench_refresh_staleness").summarize
+
+    def row(run: str, label: str, tv: float, spread: float) -> str:
+        return f"| {run} | 100 | 50 (50) | {label} | -1 | {tv:.4f} | 0.5 | -1.2 | {spread:.4f} | 0.4 |"
+
+    report = tmp_path / "r.md"
+    report.write_text(
+        "`python benchmarks/perf/bench_refresh_staleness.py --sweep s --runs a b --age 50`\n"
+        + "\n".join(
+            [
+                row("sac_SkewFit-FourRooms-v0_default_default_seed0", "full (again)", 0.01, 0.02),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed0", "stale (every state)", 0.05, 0.04),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed1", "full (again)", 0.02, 0.01),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed1", "stale (every state)", 0.03, 0.05),
+            ]
+        )
+    )
+    lines = summarize([str(report)])
+    stale = next(line for line in lines if "stale (every state)" in line)
+    assert (
+        stale == "| SkewFit-FourRooms-v0 | 50 | stale (every state) | 2 | 0.0300-0.0500 | 1.5-5.0 | 0.0400-0.0500 | 2.0-5.0 |"
+    )
