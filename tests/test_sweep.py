@@ -290,3 +290,20 @@ def test_bundled_sweeps_name_existing_configs():
             for p in spec.params:  # dotted overrides name a dict-valued entry
                 key = p.split(":")[0].split(".")[0]
                 assert key in entries[variant_key(spec.env, spec.variant)], (name, p)
+
+
+def test_mean_curve_aligns_seeds_evaluated_at_different_steps():
+    """A seed resumed off the evaluation grid (17,404 instead of 15,000 / 20,000) is interpolated
+    onto the other seeds' steps, not averaged index by index with them."""
+    from sb3_skewfit.zoo.sweep.report import mean_curve
+
+    on_grid = ([5000, 10000, 15000, 20000], [1.0, 2.0, 3.0, 4.0])
+    resumed = ([5000, 10000, 17404], [1.0, 2.0, 3.4])
+    steps, mean, std = mean_curve([on_grid, resumed])
+    assert steps.tolist() == [5000, 10000, 15000, 17404]  # within the steps both reached
+    resumed_at_15000 = 2.0 + 1.4 * 5000 / 7404
+    on_grid_at_17404 = 3.0 + 2404 / 5000
+    assert mean.tolist() == pytest.approx([1.0, 2.0, (3.0 + resumed_at_15000) / 2, (on_grid_at_17404 + 3.4) / 2])
+    assert std[0] == 0.0 and std[2] == pytest.approx(abs(3.0 - resumed_at_15000) / 2**0.5)
+    one_steps, one_mean, one_std = mean_curve([on_grid])
+    assert one_steps.tolist() == on_grid[0] and one_mean.tolist() == on_grid[1] and not one_std.any()

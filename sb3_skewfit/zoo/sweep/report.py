@@ -328,12 +328,29 @@ def _curves(rows: list[dict[str, Any]], metric: str) -> dict[tuple[str, str, int
     return curves
 
 
+def mean_curve(runs: list[tuple[list[int], list[float]]]) -> tuple[Any, Any, Any]:
+    """(steps, mean, sample std) over the seeds' learning curves ``runs`` (each (steps, values)).
+
+    Seeds evaluated at different steps (a run resumed off its evaluation grid) are interpolated
+    linearly onto every step any of them was evaluated at, within the steps all of them reached;
+    one seed is its own curve with std 0.
+    """
+    import numpy as np
+
+    ordered = [(np.asarray(s, dtype=float)[np.argsort(s)], np.asarray(v, dtype=float)[np.argsort(s)]) for s, v in runs]
+    start, end = max(s[0] for s, _ in ordered), min(s[-1] for s, _ in ordered)
+    grid = np.unique(np.concatenate([s for s, _ in ordered]))
+    grid = grid[(grid >= start) & (grid <= end)]
+    values = np.stack([np.interp(grid, s, v) for s, v in ordered])
+    std = values.std(0, ddof=1) if len(ordered) > 1 else np.zeros(grid.size)
+    return grid, values.mean(0), std
+
+
 def _plot_curves(rows: list[dict[str, Any]], metric: str, path: str) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     curves = _curves(rows, metric)
     envs = sorted({env for env, _, _ in curves})
@@ -341,10 +358,7 @@ def _plot_curves(rows: list[dict[str, Any]], metric: str, path: str) -> str:
     for ax, env in zip(axes[0], envs, strict=False):
         for label in sorted({lab for e, lab, _ in curves if e == env}):
             runs = [curves[k] for k in curves if k[0] == env and k[1] == label]
-            n = min(len(s) for s, _ in runs)  # the steps every seed has reached
-            steps = np.asarray(runs[0][0][:n])
-            values = np.stack([np.asarray(v[:n]) for _, v in runs])
-            mean, std = values.mean(0), values.std(0, ddof=1) if len(runs) > 1 else np.zeros(n)
+            steps, mean, std = mean_curve(runs)
             ax.plot(steps, mean, label=f"{label} ({len(runs)} seed{'s' if len(runs) != 1 else ''})")
             ax.fill_between(steps, mean - std, mean + std, alpha=0.2)  # sample std over seeds
         ax.set_title(env)
