@@ -13,3 +13,4 @@ seeds: [0, 1, 2, 3, 4]
 n_timesteps: 30000
 save_freq: 5000
 train_args: ["--eval-freq", "5000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]
+compare: [[sac rig-fitted, sac rig]]   # --report: RIG's two priors against each other

@@ -128,6 +128,29 @@ def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     assert "No run of seeds 5, 6 has finished yet." in open(report(later, table="later.md")["table"]).read()
 
 
+def test_report_compares_the_sweeps_compare_pairs_with_each_other(tmp_path):
+    """``compare: [[a, b]]`` adds a minus b to the comparisons with the first method; a pair naming
+    a method the report does not have is refused with the methods it has."""
+    from sb3_skewfit.zoo.sweep import SweepError
+
+    out = tmp_path / "sweep"
+    env = "SkewFit/FourRooms-v0"
+    rates = {None: [[1, 1], [1, 0]], "her": [[0, 0], [0, 1]], "mle": [[0, 1], [1, 1]]}
+    kwargs = dict(out=str(out), envs=[env], variants=[None, "her", "mle"], seeds=[0, 1], n_timesteps=100)
+    sweep = Sweep(**kwargs, compare=[["sac mle", "sac her"]])
+    for spec in sweep.runs():
+        _fake_run(out, spec.run_id, env, spec.seed, rates[spec.variant][spec.seed], -1.0 if spec.variant is None else 0.0)
+    table = open(report(sweep)["table"]).read()
+    mle_vs_her = compare_arms([0.5, 1.0], [0.0, 0.5])
+    assert f"| {env} | sac mle | sac her | final success rate | {format_comparison(mle_vs_her)} |" in table
+    assert f"| {env} | sac mle | sac default | final success rate |" in table  # the first method's stay
+    assert "then the sweep's `compare` pairs" in table
+    with pytest.raises(SweepError, match=r"compare names \['sac td3', 'sac her'\]; the report's methods are"):
+        report(Sweep(**kwargs, compare=[["sac td3", "sac her"]]))
+    with pytest.raises(SweepError, match="pairs of two different methods"):
+        Sweep(**kwargs, compare=[["sac her", "sac her"]])
+
+
 def test_a_committed_report_lets_a_fresh_sweep_folder_go_on_with_the_runs_it_lacks(tmp_path, monkeypatch, capsys):
     """On another machine the run folders are gone: a sweep folder holding only a copy of the
     committed report trains none of the runs exported there, and its report keeps them."""

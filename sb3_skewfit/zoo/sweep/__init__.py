@@ -36,6 +36,7 @@ The sweep file (YAML; each key can also be given as a flag)::
       gamma98: ["gamma:0.98"]
     train_args: ["--eval-freq", "5000", "--eval-episodes", "50"]
     gpus_per_run: 0                  # Ray only
+    compare: [[sac mle, sac her]]    # --report: these methods also against each other (first minus second)
 """
 
 from __future__ import annotations

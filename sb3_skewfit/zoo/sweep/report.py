@@ -22,7 +22,7 @@ from sb3_skewfit.zoo.sweep.runs import (
     result_steps,
     run_evaluations,
 )
-from sb3_skewfit.zoo.sweep.spec import Sweep
+from sb3_skewfit.zoo.sweep.spec import Sweep, SweepError
 
 
 # ------------------------------------------------------------------------------------ report
@@ -152,8 +152,8 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     The table is built from the exported raw files alone, so a committed report folder rebuilds
     it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone.
     Each final metric is the mean over seeds, the sample std and the 95% t interval, with n
-    (:mod:`sb3_skewfit.statistics`); every method is compared with the env's first method
-    (difference, Welch 95% interval, Welch's t-test).
+    (:mod:`sb3_skewfit.statistics`); every method is compared with the env's first method, and
+    the pairs of the sweep's ``compare`` with each other (difference, Welch 95% interval, Welch's t-test).
     """
     folder = os.path.join(sweep.out, "report")
     os.makedirs(folder, exist_ok=True)
@@ -211,13 +211,13 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
         lines += _table_lines(sweep, finals, metrics, _curves(rows, "success_rate"), last_n)
     else:
         lines.append(f"No run of seeds {', '.join(map(str, sweep.seeds))} has finished yet.")
-    lines += _comparison_lines(finals, metrics)
+    lines += _comparison_lines(finals, metrics, sweep.compare)
     lines += _resume_lines(finals)
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
     paths["comparisons"] = os.path.join(folder, f"{stem}_comparisons.json")
     with open(paths["comparisons"], "w") as f:
-        json.dump(_comparisons(finals, metrics), f, indent=1)
+        json.dump(_comparisons(finals, metrics, sweep.compare), f, indent=1)
     return paths
 
 
@@ -259,27 +259,45 @@ def _table_lines(
     return lines
 
 
-def _comparisons(finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str]) -> list[dict[str, Any]]:
-    """Every method against the first method of its env, per final metric (seeds of both with a value)."""
+def _comparisons(
+    finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str], pairs: list[list[str]] | None = None
+) -> list[dict[str, Any]]:
+    """Every method against the first method of its env, then each of the sweep's ``compare`` pairs
+    (first minus second) in every env that has both, per final metric (seeds of both with a value)."""
     out = []
+    known = sorted({lab for _, lab in finals})
+    for a_label, b_label in pairs or []:
+        if a_label not in known or b_label not in known:
+            raise SweepError(f"sweep: compare names {[a_label, b_label]}; the report's methods are {known}")
+
+    def compare(env: str, label: str, against: str) -> None:
+        for m in metrics:
+            a = [v for r in finals[(env, label)] if (v := _final_value(r, m)) is not None]
+            b = [v for r in finals[(env, against)] if (v := _final_value(r, m)) is not None]
+            if a and b:
+                out.append({"env": env, "method": label, "against": against, "metric": m, **compare_arms(a, b)})
+
     for env in dict.fromkeys(e for e, _ in finals):
         labels = [lab for e, lab in finals if e == env and finals[(e, lab)]]
         for label in labels[1:]:
-            for m in metrics:
-                a = [v for r in finals[(env, label)] if (v := _final_value(r, m)) is not None]
-                b = [v for r in finals[(env, labels[0])] if (v := _final_value(r, m)) is not None]
-                if a and b:
-                    out.append({"env": env, "method": label, "against": labels[0], "metric": m, **compare_arms(a, b)})
+            compare(env, label, labels[0])
+        for a_label, b_label in pairs or []:
+            if a_label in labels and b_label in labels and b_label != labels[0]:
+                compare(env, a_label, b_label)
     return out
 
 
-def _comparison_lines(finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str]) -> list[str]:
-    comparisons = _comparisons(finals, metrics)
+def _comparison_lines(
+    finals: dict[tuple[str, str], list[dict[str, Any]]], metrics: list[str], pairs: list[list[str]] | None = None
+) -> list[str]:
+    comparisons = _comparisons(finals, metrics, pairs)
     if not comparisons:
         return []
     lines = [
         "",
-        "Method minus the env's first method: difference of the means [Welch 95% interval], Welch's t-test (two-sided).",
+        "Method minus the env's first method"
+        + (" (then the sweep's `compare` pairs: method minus 'against')" if pairs else "")
+        + ": difference of the means [Welch 95% interval], Welch's t-test (two-sided).",
         "",
         "| env | method | against | metric | difference |",
         "|---|---|---|---|---|",

@@ -101,6 +101,7 @@ class Sweep:
     train_args: list[str] = field(default_factory=list)
     gpus_per_run: float = 0.0
     name: str | None = None
+    compare: list[list[str]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         for key in ("algos", "envs", "variants", "seeds"):
@@ -122,11 +123,23 @@ class Sweep:
                 raise SweepError(f"sweep: override name {name!r} must be letters, digits and ._=+- (it names run folders)")
             if not isinstance(params, list) or not all(isinstance(p, str) and ":" in p for p in params):
                 raise SweepError(f"sweep: override {name!r} must be a list of -params values 'key:value', got {params!r}")
+        self._check_compare()
         if not all(isinstance(a, str) for a in self.train_args):
             raise SweepError(f"sweep: train_args must be a list of strings, got {self.train_args!r}")
         for flag in self.train_args:
             if flag.split("=")[0] in OWN_FLAGS:
                 raise SweepError(f"sweep: train_args may not set {flag} (the sweep sets it: use the sweep's own key)")
+
+    def _check_compare(self) -> None:
+        """``compare``: pairs of two different method labels (as the report names them)."""
+        if not isinstance(self.compare, list):
+            raise SweepError(f"sweep: compare must be a list of method pairs, got {self.compare!r}")
+        for pair in self.compare:
+            if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(m, str) for m in pair)) or pair[0] == pair[1]:
+                raise SweepError(
+                    f"sweep: compare must list pairs of two different methods as the report names them, "
+                    f"e.g. [['sac rig-fitted', 'sac rig']]; got {pair!r}"
+                )
 
     @classmethod
     def from_file(cls, path: str, **overrides: Any) -> Sweep:
