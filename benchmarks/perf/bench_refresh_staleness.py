@@ -13,6 +13,9 @@ sweep runs, how far p_skewed moves when those values come from
 - ``M fresh, k = 1``: the others get their nearest candidate's log q in the buffer's achieved-goal
   space (latents from pixels; ``density_neighbors=1``, the long pixel runs' setting);
 - ``M fresh only``: p_skewed over the M candidates alone (``density_candidates`` without neighbours);
+- ``M by the older p_skewed, k = 1``: the M candidates drawn (without replacement) from half the
+  uniform distribution and half the older VAE's p_skewed, so that the states the skew weighs most
+  get their own estimate, the others their nearest candidate's;
 - ``every state, N = n`` (``--fewer-samples``): every state estimated by the final VAE with fewer
   importance samples (IWAE N = n; n = 1 is the ELBO), which at N = 10 / n times the states costs as
   much as M = n / 10 of them at N = 10;
@@ -191,6 +194,7 @@ def main(argv: list[str] | None = None) -> None:
 
     import sb3_skewfit.envs  # noqa: F401  (registers the envs)
     from sb3_skewfit.buffers.density_model import impute_log_density
+    from sb3_skewfit.skew import skew_weights, truncate_weights
     from sb3_skewfit.vae import load_vae
 
     th.set_num_threads(args.threads)
@@ -204,7 +208,8 @@ def main(argv: list[str] | None = None) -> None:
         "of the final VAE; 'full (again)': a second full refresh of it (the estimator's noise). 'stale': every",
         "state's log q from the older VAE; 'M fresh, rest stale': M states re-estimated by the final VAE, the",
         "others the older VAE's ('+ shift': shifted by the mean change of the M); 'M fresh, k = 1': the others",
-        "their nearest candidate's (achieved-goal space); 'M fresh only': p_skewed over the M alone; 'every state,",
+        "their nearest candidate's (achieved-goal space); 'M fresh only': p_skewed over the M alone; 'by the",
+        "older p_skewed': the M drawn half uniformly, half by the older VAE's p_skewed; 'every state,",
         "N = n': every state by the final VAE with n importance samples (the full refresh: the run's N).",
         "",
         "| run | states | older VAE (steps before the end) | p_skewed from | alpha | TV to full | ESS fraction |"
@@ -251,11 +256,18 @@ def main(argv: list[str] | None = None) -> None:
             shifted[rest] += float(np.mean(again[pick] - stale[pick]))
             near = again.copy()
             near[rest] = impute_log_density(points[pick], again[pick], points[rest], 1)
+            older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
+            p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()
+            by_weight = np.sort(rng.choice(valid.size, size=m, replace=False, p=p_pick / p_pick.sum()))
+            weighted = again.copy()
+            others = np.setdiff1d(every, by_weight)
+            weighted[others] = impute_log_density(points[by_weight], again[by_weight], points[others], 1)
             variants += [
                 (f"M = {m} fresh, rest stale", every, mixed),
                 (f"M = {m} fresh, rest stale + shift", every, shifted),
                 (f"M = {m} fresh, k = 1", every, near),
                 (f"M = {m} fresh only", pick, again[pick]),
+                (f"M = {m} by the older p_skewed, k = 1", every, weighted),
             ]
         reference, _ = distribution(full, alpha, cells, n_cells, max_ratio)
         spread_reference, _ = distribution(full, spread_alpha, cells, n_cells, max_ratio)

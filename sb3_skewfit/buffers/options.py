@@ -216,8 +216,9 @@ class SkewFitReplayBufferOptions:
     mean of the estimates of its k nearest candidates (Euclidean, in the achieved-goal space: the
     state, or the latent of the frame), and p_skewed is built by SIR over every stored state, not
     over the candidates alone (:func:`~sb3_skewfit.buffers.density_model.impute_log_density`). Not in the paper: it
-    makes the goal distribution of a refresh with M candidates as close to the full refresh's as the
-    estimator's own noise ("A refresh whose log q cost does not grow" on the measurements page).
+    brings the goal distribution of a refresh with M candidates to within a few times the
+    estimator's own noise of the full refresh's, from 3-64x without it ("A refresh whose log q cost
+    does not grow" and "On trained runs" on the measurements page).
     None (default): p_skewed over the M candidates"""
     seed: int | None = option(None, _check_seed)
     """seed of the buffer's random generator (SIR draws, skewed and prior goals); None derives one
