@@ -194,7 +194,7 @@ def main(argv: list[str] | None = None) -> None:
 
     import sb3_skewfit.envs  # noqa: F401  (registers the envs)
     from sb3_skewfit.buffers.density_model import impute_log_density
-    from sb3_skewfit.skew import skew_weights, truncate_weights
+    from sb3_skewfit.skew import skew_weights, total_variation, truncate_weights
     from sb3_skewfit.vae import load_vae
 
     th.set_num_threads(args.threads)
@@ -241,6 +241,8 @@ def main(argv: list[str] | None = None) -> None:
         alpha, max_ratio = buffer.options.alpha, buffer.options.max_weight_ratio
         spread_alpha = alpha_for_ess(full, args.spread_ess)
         every = np.arange(valid.size)
+        older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
+        p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()  # half uniform, half the older p_skewed
         variants = [("full (again)", every, again), ("stale (every state)", every, stale)]
         n_full = buffer.options.n_importance_samples
         for n in (n for n in args.fewer_samples if n < n_full):
@@ -256,8 +258,6 @@ def main(argv: list[str] | None = None) -> None:
             shifted[rest] += float(np.mean(again[pick] - stale[pick]))
             near = again.copy()
             near[rest] = impute_log_density(points[pick], again[pick], points[rest], 1)
-            older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
-            p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()
             by_weight = np.sort(rng.choice(valid.size, size=m, replace=False, p=p_pick / p_pick.sum()))
             weighted = again.copy()
             others = np.setdiff1d(every, by_weight)
@@ -276,8 +276,8 @@ def main(argv: list[str] | None = None) -> None:
             hist, ess = distribution(log_q, alpha, cells[slots], n_cells, max_ratio)
             spread, spread_ess = distribution(log_q, spread_alpha, cells[slots], n_cells, max_ratio)
             lines.append(
-                f"| {run_id} | {valid.size} | {age} | {label} | {alpha:g} | {0.5 * np.abs(hist - reference).sum():.4f} | "
-                f"{ess:.3f} | {spread_alpha:.3g} | {0.5 * np.abs(spread - spread_reference).sum():.4f} | {spread_ess:.3f} |"
+                f"| {run_id} | {valid.size} | {age} | {label} | {alpha:g} | {total_variation(hist, reference):.4f} | "
+                f"{ess:.3f} | {spread_alpha:.3g} | {total_variation(spread, spread_reference):.4f} | {spread_ess:.3f} |"
             )
         lines.append(
             f"| {run_id} | {valid.size} | - | (log q of the final VAE: {seconds:.0f} s for the {valid.size} states; "

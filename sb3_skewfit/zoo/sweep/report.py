@@ -355,7 +355,10 @@ def mean_curve(runs: list[tuple[list[int], list[float]]]) -> tuple[Any, Any, Any
     """
     import numpy as np
 
-    ordered = [(np.asarray(s, dtype=float)[np.argsort(s)], np.asarray(v, dtype=float)[np.argsort(s)]) for s, v in runs]
+    ordered = []
+    for run_steps, run_values in runs:
+        order = np.argsort(run_steps)
+        ordered.append((np.asarray(run_steps, dtype=float)[order], np.asarray(run_values, dtype=float)[order]))
     start, end = max(s[0] for s, _ in ordered), min(s[-1] for s, _ in ordered)
     grid = np.unique(np.concatenate([s for s, _ in ordered]))
     grid = grid[(grid >= start) & (grid <= end)]
