@@ -3,10 +3,11 @@
 # 2019 code's curves: pickup 0.04 -> 0.01 m by ~240K steps, pusher 0.10 -> 0.04 m by ~450K, so 100K
 # shows the start of both. Checkpoints every 5K steps; the report reads the evaluations of
 # unfinished runs (partial).
-# One deviation, for the cost: the refresh estimates log q of M = 10,000 uniformly drawn stored
-# frames and gives every other frame its nearest candidate's (density_neighbors=1; every frame is
-# still re-encoded, so the latent rewards stay exact). What it saves and how far its goals move from
-# the full refresh's: docs/measurements.md, "At 100K stored frames" and "At a spread p_skewed";
+# One deviation, for the cost: the refresh estimates log q of M = 10,000 stored frames, drawn half
+# uniformly and half by the last refresh's p_skewed (density_candidate_skew=0.5), and gives every
+# other frame its nearest candidate's (density_neighbors=1; every frame is still re-encoded, so the
+# latent rewards stay exact). What it saves and how far its goals move from the full refresh's:
+# docs/measurements.md, "At 100K stored frames", "At a spread p_skewed" and "On trained runs";
 # listed on docs/deviations.md.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
 # The pusher's fitted-prior arms (App. C.3): sweeps/visual_pusher_prior.yml, into the same --out folder.
@@ -17,7 +18,7 @@ envs: [SkewFit/VisualPickup-v0, SkewFit/VisualPusher-v0]
 variants: [null, rig]
 seeds: [0, 1, 2]
 overrides:
-  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1"]
+  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1", "replay_buffer_kwargs.density_candidate_skew:0.5"]
 n_timesteps: 100000
 save_freq: 5000
 train_args: ["--eval-freq", "10000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]

@@ -11,7 +11,7 @@ envs: [SkewFit/VisualPusher-v0]
 variants: [null, fitted, rig, rig-fitted]
 seeds: [0, 1, 2]
 overrides:
-  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1"]
+  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1", "replay_buffer_kwargs.density_candidate_skew:0.5"]
 n_timesteps: 100000
 save_freq: 5000
 train_args: ["--eval-freq", "10000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]

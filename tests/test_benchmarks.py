@@ -224,13 +224,13 @@ def test_benchmark_tiny_run_slow(script, tmp_path, request):
 
 def test_refresh_staleness_summary_divides_by_each_runs_noise(tmp_path, monkeypatch):
     """``bench_refresh_staleness.py --summarize``: each run's TV over its own "full (again)" row,
-    ranged over the runs of one env and --age."""
+    ranged over the rows (runs x draws) of one env and --age, with the multiple's mean."""
     for folder in (BENCHMARKS, BENCHMARKS / "paper", BENCHMARKS / "perf"):
         monkeypatch.syspath_prepend(str(folder))
     summarize = importlib.import_module("bench_refresh_staleness").summarize
 
-    def row(run: str, label: str, tv: float, spread: float) -> str:
-        return f"| {run} | 100 | 50 (50) | {label} | -1 | {tv:.4f} | 0.5 | -1.2 | {spread:.4f} | 0.4 |"
+    def row(run: str, label: str, tv: float, spread: float, ess: float = 0.5) -> str:
+        return f"| {run} | 100 | 50 (50) | {label} | -1 | {tv:.4f} | {ess} | -1.2 | {spread:.4f} | 0.4 |"
 
     report = tmp_path / "r.md"
     report.write_text(
@@ -238,14 +238,16 @@ def test_refresh_staleness_summary_divides_by_each_runs_noise(tmp_path, monkeypa
         + "\n".join(
             [
                 row("sac_SkewFit-FourRooms-v0_default_default_seed0", "full (again)", 0.01, 0.02),
-                row("sac_SkewFit-FourRooms-v0_default_default_seed0", "stale (every state)", 0.05, 0.04),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed0", "stale (every state)", 0.05, 0.04, 0.45),
                 row("sac_SkewFit-FourRooms-v0_default_default_seed1", "full (again)", 0.02, 0.01),
-                row("sac_SkewFit-FourRooms-v0_default_default_seed1", "stale (every state)", 0.03, 0.05),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed1", "stale (every state)", 0.03, 0.05, 0.6),
+                row("sac_SkewFit-FourRooms-v0_default_default_seed1", "stale (every state)", 0.07, 0.03, 0.3),
             ]
         )
     )
     lines = summarize([str(report)])
     stale = next(line for line in lines if "stale (every state)" in line)
     assert (
-        stale == "| SkewFit-FourRooms-v0 | 50 | stale (every state) | 2 | 0.0300-0.0500 | 1.5-5.0 | 0.0400-0.0500 | 2.0-5.0 |"
+        stale == "| SkewFit-FourRooms-v0 | 50 | stale (every state) | 2 | 3 | 0.0300-0.0700 | 1.5-5.0 | 3.3 "
+        "| 0.0300-0.0500 | 2.0-5.0 | 3.3 | -0.050 (-0.200, +0.100) |"
     )

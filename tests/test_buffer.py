@@ -178,7 +178,7 @@ def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_cand
     full.refresh(model)
     candidates = some._density_candidates  # the positions the refresh will draw, recorded
     drawn = []
-    some._density_candidates = lambda n: drawn.append(candidates(n)) or drawn[-1]
+    some._density_candidates = lambda previous: drawn.append(candidates(previous)) or drawn[-1]
     stats = some.refresh(model)
     valid = some.valid_slots()
     b, e = np.unravel_index(valid, some.ep_length.shape)
@@ -208,6 +208,71 @@ def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_cand
     np.testing.assert_array_equal(every.log_density, full.log_density)
     with pytest.raises(ValueError, match="density_neighbors must be None"):
         make_buffer(density_neighbors=0)
+
+
+def test_density_candidate_skew_draws_candidates_from_the_mixture_of_uniform_and_the_last_p_skewed():
+    """Successive sampling without replacement from (1 - f) / n + f * w: exact exclusion
+    probabilities for n = 3 slots and M = 2 candidates; a slot without an estimate has only the
+    uniform part; uniform without an estimate anywhere or with f = 0."""
+    buffer, _ = make_buffer(alpha=-1.0, seed=0, density_candidates=2, density_neighbors=1, density_candidate_skew=0.5)
+    previous = np.log(np.array([0.5, 0.3, 0.2]))  # q; w = q^-1 normalised
+    w = skew_weights(previous, -1.0)
+    p = 0.5 / 3 + 0.5 * w
+
+    def exclusion(p: np.ndarray) -> np.ndarray:
+        """P(slot i is not among the 2 drawn) = P(the other two are drawn, in either order)."""
+        out = np.empty(3)
+        for i in range(3):
+            j, k = (x for x in range(3) if x != i)
+            out[i] = p[j] * p[k] / (1 - p[j]) + p[k] * p[j] / (1 - p[k])
+        return out
+
+    def excluded(previous: np.ndarray, n: int = 6_000) -> np.ndarray:
+        counts = np.zeros(3)
+        for _ in range(n):
+            drawn = buffer._density_candidates(previous)
+            assert drawn.size == 2 and np.all(np.diff(drawn) > 0)
+            counts[np.setdiff1d(np.arange(3), drawn)] += 1
+        return counts / n
+
+    # 3.3 standard deviations of a frequency out of 6,000 (seeded: the same draws every run); the
+    # mixture and the uniform draw differ by 0.09 in exclusion.
+    np.testing.assert_allclose(excluded(previous), exclusion(p), atol=0.02)
+    # The lowest-q slot (highest skew weight) is left out least; uniform candidates leave each out 1/3.
+    assert np.argmin(exclusion(p)) == 2 and exclusion(p)[2] < 0.25 < 0.4 < exclusion(p)[0]
+    with_new = previous.copy()
+    with_new[2] = np.nan  # stored since the last refresh
+    w_new = skew_weights(with_new, -1.0)
+    np.testing.assert_allclose(excluded(with_new), exclusion(0.5 / 3 + 0.5 * w_new), atol=0.02)
+    np.testing.assert_allclose(excluded(np.full(3, np.nan)), 1 / 3, atol=0.02)
+    buffer.density_candidate_skew = 0.0
+    np.testing.assert_allclose(excluded(previous), 1 / 3, atol=0.02)
+
+
+def test_density_candidate_skew_refreshes_every_state_and_needs_imputation():
+    """A refresh with skew-drawn candidates: every stored state gets a log q (own or imputed), the
+    second refresh's candidates lean to the states the first p_skewed weighs most."""
+    buffer, venv = make_buffer(
+        alpha=-1.0, seed=0, size=1000, density_candidates=200, density_neighbors=1, density_candidate_skew=1.0
+    )
+    fill([buffer], venv, 800)
+    model = QuadraticDensity((N_BITS,))
+    buffer.refresh(model)  # no estimate yet: uniform candidates
+    valid = buffer.valid_slots()
+    b, e = np.unravel_index(valid, buffer.ep_length.shape)
+    first = buffer.log_density[b, e].copy()
+    assert np.isfinite(first).all()
+    w = skew_weights(first, -1.0)
+    candidates = buffer._density_candidates
+    drawn = []
+    buffer._density_candidates = lambda previous: drawn.append(candidates(previous)) or drawn[-1]
+    stats = buffer.refresh(model)
+    assert stats["n_density_candidates"] == 200 and np.isfinite(buffer.log_density[b, e]).all()
+    # The candidates hold 1.6x+ the first p_skewed's mass a uniform draw of 200 of 800 holds (0.25).
+    assert w[drawn[0]].sum() > 0.4
+    for kwargs in (dict(density_candidates=200), dict(density_neighbors=1), {}):
+        with pytest.raises(ValueError, match=r"^density_candidate_skew=0\.5 needs density_candidates and density_neighbors"):
+            make_buffer(density_candidate_skew=0.5, **kwargs)
 
 
 def test_impute_log_density_averages_the_k_nearest_usable_estimates():

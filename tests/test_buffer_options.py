@@ -33,6 +33,7 @@ OPTION_ATTRIBUTES = (
     "estimator_noise_samples",
     "density_candidates",
     "density_neighbors",
+    "density_candidate_skew",
     "hazan_lambda",
 )
 
@@ -58,6 +59,8 @@ BAD_OPTIONS = [
     ("density_candidates", True, r"density_candidates must be None"),
     ("density_neighbors", 0, r"density_neighbors must be None \(p_skewed over the candidates alone\) or an integer >= 1"),
     ("density_neighbors", 2.0, r"density_neighbors must be None"),
+    ("density_candidate_skew", 1.5, r"density_candidate_skew must be a number in \[0, 1\] \(0: candidates drawn uniformly\)"),
+    ("density_candidate_skew", "half", r"density_candidate_skew must be a number in \[0, 1\]"),
     ("seed", -1, r"seed must be None or a seed of numpy.random.default_rng"),
     ("seed", 1.5, r"seed must be None or a seed of numpy.random.default_rng"),
     ("hazan_lambda", -1.0, r"hazan_lambda must be a finite number >= 0"),

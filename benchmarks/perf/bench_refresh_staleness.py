@@ -16,6 +16,9 @@ sweep runs, how far p_skewed moves when those values come from
 - ``M by the older p_skewed, k = 1``: the M candidates drawn (without replacement) from half the
   uniform distribution and half the older VAE's p_skewed, so that the states the skew weighs most
   get their own estimate, the others their nearest candidate's;
+- ``M by the older M-candidate p_skewed, k = 1``: the same as the buffer does it
+  (``density_candidate_skew=0.5``, the buffer's own draw), the older p_skewed itself from an
+  M-candidate, k = 1 refresh of the older VAE (its imputation in the final VAE's latents);
 - ``every state, N = n`` (``--fewer-samples``): every state estimated by the final VAE with fewer
   importance samples (IWAE N = n; n = 1 is the ELBO), which at N = 10 / n times the states costs as
   much as M = n / 10 of them at N = 10;
@@ -29,8 +32,12 @@ bins; puck xy / cube yz, 8 x 8) of its nearest (pixel L2) reference image with a
 coordinate). Reported at the run's own alpha and at the alpha whose p_skewed has ESS
 ``--spread-ess`` of the states under the first full refresh.
 
+Each M-candidate variant is drawn ``--draws`` times independently (a row per draw), so that the
+spread of one candidate draw shows beside the spread of the runs.
+
 ``--summarize REPORT ...`` reads reports this script wrote and gives, per way of building p_skewed,
-the range over their runs of its TV and of that TV as a multiple of the run's "full (again)".
+the range over their rows (runs x draws) of its TV and of that TV as a multiple of the run's
+"full (again)", and the mean of that multiple.
 
 Usage: python benchmarks/perf/bench_refresh_staleness.py --sweep /work/sweeps/visual_door_table2 \\
     --runs sac_SkewFit-VisualDoor-v0_default_default_seed0 --age 5000 --candidates 5000 10000
@@ -45,6 +52,7 @@ import os
 import re
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -118,8 +126,11 @@ NOISE = "full (again)"
 
 def summarize(paths: list[str]) -> list[str]:
     """Per env, ``--age`` and way of building p_skewed (rows of the reports at ``paths``): the range
-    over runs of its TV to the full refresh, and of that TV over the run's noise."""
+    over rows (runs x candidate draws) of its TV to the full refresh and of that TV over the run's
+    noise, and the mean of the latter."""
     rows: dict[tuple[str, str, str], list[tuple[float, float, float, float]]] = {}
+    ess: dict[tuple[str, str, str], list[float]] = {}  # ESS fraction minus the run's "full (again)"'s
+    runs: dict[tuple[str, str, str], set[str]] = {}
     ages: dict[tuple[str, str], set[int]] = {}
     noise: dict[str, tuple[float, float]] = {}
     order: list[tuple[str, str, str]] = []
@@ -133,14 +144,17 @@ def summarize(paths: list[str]) -> list[str]:
                 if len(cells) != 10 or not cells[5].replace(".", "", 1).isdigit():
                     continue  # not a data row
                 run, label, tv, spread_tv = f"{path}:{cells[0]}", cells[3], float(cells[5]), float(cells[8])
+                ess_fraction = float(cells[6])
                 env = cells[0].split("_")[1] if cells[0].count("_") >= 2 else cells[0]
                 if label == NOISE:
-                    noise[run] = (tv, spread_tv)
+                    noise[run] = (tv, spread_tv, ess_fraction)
                 key = (env, age_arg, label)
                 if key not in rows:
                     order.append(key)
                 ages.setdefault((env, age_arg), set()).add(int(re.sub(r"^\d+ \((\d+)\)$", r"\1", cells[2])))
                 rows.setdefault(key, []).append((tv, tv / noise[run][0], spread_tv, spread_tv / noise[run][1]))
+                runs.setdefault(key, set()).add(run)
+                ess.setdefault(key, []).append(ess_fraction - noise[run][2])
     if not rows:
         raise SystemExit(f"no report rows in {paths}: pass files this script wrote with --out")
 
@@ -150,18 +164,21 @@ def summarize(paths: list[str]) -> list[str]:
 
     lines = [
         f"Summary of {', '.join(f'`{p}`' for p in paths)}: per env, older VAE and way of building p_skewed, the range",
-        "over runs of its TV to the full refresh and of that TV as a multiple of the run's 'full (again)' (the",
-        "estimator's noise); the older VAE's age in steps before the end of each run.",
+        "over rows (runs x candidate draws) of its TV to the full refresh and of that TV as a multiple of the run's",
+        "'full (again)' (the estimator's noise), and the multiple's mean over the rows; the older VAE's age in steps",
+        "before the end of each run; ESS: its ESS fraction minus the run's 'full (again)', mean (min, max) over the rows.",
         "",
-        "| env | older VAE: steps before the end | p_skewed from | runs | TV to full | x the noise | spread: TV to full "
-        "| spread: x the noise |",
-        "|---|---:|---|---:|---:|---:|---:|---:|",
+        "| env | older VAE: steps before the end | p_skewed from | runs | rows | TV to full | x the noise | mean x "
+        "| spread: TV to full | spread: x the noise | spread: mean x | ESS minus full's |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for env, age_arg, label in order:
-        v = rows[(env, age_arg, label)]
+        v, e = rows[(env, age_arg, label)], ess[(env, age_arg, label)]
         lines.append(
-            f"| {env} | {span(ages[(env, age_arg)], 'd')} | {label} | {len(v)} | {span([r[0] for r in v], '.4f')} | "
-            f"{span([r[1] for r in v], '.1f')} | {span([r[2] for r in v], '.4f')} | {span([r[3] for r in v], '.1f')} |"
+            f"| {env} | {span(ages[(env, age_arg)], 'd')} | {label} | {len(runs[(env, age_arg, label)])} | {len(v)} | "
+            f"{span([r[0] for r in v], '.4f')} | {span([r[1] for r in v], '.1f')} | {np.mean([r[1] for r in v]):.1f} | "
+            f"{span([r[2] for r in v], '.4f')} | {span([r[3] for r in v], '.1f')} | {np.mean([r[3] for r in v]):.1f} | "
+            f"{np.mean(e):+.3f} ({min(e):+.3f}, {max(e):+.3f}) |"
         )
     return lines
 
@@ -173,6 +190,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--summarize", nargs="+", default=[], metavar="REPORT", help="summarize reports of this script")
     parser.add_argument("--age", type=int, default=5000, help="the older VAE: at least this many steps before the end")
     parser.add_argument("--candidates", type=int, nargs="+", default=[5000, 10000], help="values of M")
+    parser.add_argument("--draws", type=int, default=1, help="independent candidate draws per M (a row each)")
     parser.add_argument("--fewer-samples", type=int, nargs="*", default=[1, 2], help="also every state at these IWAE N")
     parser.add_argument("--spread-ess", type=float, default=0.35, help="also at the alpha giving this ESS fraction")
     parser.add_argument("--reference", type=int, default=3000, help="visual tasks: reference goal images, known states")
@@ -209,7 +227,8 @@ def main(argv: list[str] | None = None) -> None:
         "state's log q from the older VAE; 'M fresh, rest stale': M states re-estimated by the final VAE, the",
         "others the older VAE's ('+ shift': shifted by the mean change of the M); 'M fresh, k = 1': the others",
         "their nearest candidate's (achieved-goal space); 'M fresh only': p_skewed over the M alone; 'by the",
-        "older p_skewed': the M drawn half uniformly, half by the older VAE's p_skewed; 'every state,",
+        "older p_skewed': the M drawn half uniformly, half by the older VAE's p_skewed ('M-candidate': by",
+        "the buffer's density_candidate_skew=0.5 draw, from an M-candidate, k = 1 refresh of it); 'every state,",
         "N = n': every state by the final VAE with n importance samples (the full refresh: the run's N).",
         "",
         "| run | states | older VAE (steps before the end) | p_skewed from | alpha | TV to full | ESS fraction |"
@@ -241,6 +260,7 @@ def main(argv: list[str] | None = None) -> None:
         alpha, max_ratio = buffer.options.alpha, buffer.options.max_weight_ratio
         spread_alpha = alpha_for_ess(full, args.spread_ess)
         every = np.arange(valid.size)
+        options = buffer.options
         older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
         p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()  # half uniform, half the older p_skewed
         variants = [("full (again)", every, again), ("stale (every state)", every, stale)]
@@ -249,7 +269,7 @@ def main(argv: list[str] | None = None) -> None:
             buffer.n_importance_samples = n
             variants.append((f"every state, N = {n}", every, buffer._estimate_log_density(vae, b_idx, e_idx)))
         buffer.n_importance_samples = n_full
-        for m in (m for m in args.candidates if m < valid.size):
+        for m, _draw in ((m, d) for m in args.candidates if m < valid.size for d in range(args.draws)):
             pick = np.sort(rng.choice(valid.size, size=m, replace=False))
             rest = np.setdiff1d(every, pick)
             mixed = stale.copy()
@@ -262,12 +282,25 @@ def main(argv: list[str] | None = None) -> None:
             weighted = again.copy()
             others = np.setdiff1d(every, by_weight)
             weighted[others] = impute_log_density(points[by_weight], again[by_weight], points[others], 1)
+            # As the buffer does it (density_candidate_skew=0.5): the last refresh an M-candidate one
+            # (k = 1) of the older VAE, the draw the buffer's own.
+            old_pick = np.sort(rng.choice(valid.size, size=m, replace=False))
+            last = stale.copy()
+            old_rest = np.setdiff1d(every, old_pick)
+            last[old_rest] = impute_log_density(points[old_pick], stale[old_pick], points[old_rest], 1)
+            buffer.options = replace(options, density_candidates=m, density_neighbors=1, density_candidate_skew=0.5)
+            chained_pick = buffer._density_candidates(last)
+            chained = again.copy()
+            chained_rest = np.setdiff1d(every, chained_pick)
+            chained[chained_rest] = impute_log_density(points[chained_pick], again[chained_pick], points[chained_rest], 1)
+            buffer.options = options
             variants += [
                 (f"M = {m} fresh, rest stale", every, mixed),
                 (f"M = {m} fresh, rest stale + shift", every, shifted),
                 (f"M = {m} fresh, k = 1", every, near),
                 (f"M = {m} fresh only", pick, again[pick]),
                 (f"M = {m} by the older p_skewed, k = 1", every, weighted),
+                (f"M = {m} by the older M-candidate p_skewed, k = 1", every, chained),
             ]
         reference, _ = distribution(full, alpha, cells, n_cells, max_ratio)
         spread_reference, _ = distribution(full, spread_alpha, cells, n_cells, max_ratio)

@@ -126,6 +126,16 @@ def _check_density_neighbors(name: str, value: Any) -> int | None:
     return _strict_integer(name, value, 1, "None (p_skewed over the candidates alone) or an integer >= 1 (neighbours)")
 
 
+def _check_density_candidate_skew(name: str, value: Any) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if isinstance(value, bool) or not 0.0 <= v <= 1.0:
+        raise ValueError(f"{name} must be a number in [0, 1] (0: candidates drawn uniformly), got {value!r}")
+    return v
+
+
 def _check_seed(name: str, value: Any) -> Any:
     """None or anything :func:`numpy.random.default_rng` takes as a seed (an integer >= 0, ...)."""
     if value is not None:
@@ -220,6 +230,12 @@ class SkewFitReplayBufferOptions:
     estimator's own noise of the full refresh's, from 3-64x without it ("A refresh whose log q cost
     does not grow" and "On trained runs" on the measurements page).
     None (default): p_skewed over the M candidates"""
+    density_candidate_skew: float = option(0.0, _check_density_candidate_skew)
+    """f, with ``density_candidates`` and ``density_neighbors``: the M candidates are drawn without
+    replacement from ``(1 - f) * uniform + f * p_skewed of the last refresh`` (a slot stored since
+    then has only the uniform part), so that the states the skew weighs most get an estimate of
+    their own rather than a neighbour's; p_skewed itself is still q^alpha of every stored state's
+    (own or imputed) log q. Not in the paper. 0 (default): uniform candidates"""
     seed: int | None = option(None, _check_seed)
     """seed of the buffer's random generator (SIR draws, skewed and prior goals); None derives one
     from the state of numpy's global RNG (which SB3 seeds from the model's seed before it builds the
@@ -241,6 +257,11 @@ class SkewFitReplayBufferOptions:
         for f in fields(self):
             if "check" in f.metadata:
                 object.__setattr__(self, f.name, f.metadata["check"](f.name, getattr(self, f.name)))
+        if self.density_candidate_skew > 0 and (self.density_candidates is None or self.density_neighbors is None):
+            raise ValueError(
+                f"density_candidate_skew={self.density_candidate_skew:g} needs density_candidates and density_neighbors: "
+                "without imputation p_skewed over skew-drawn candidates would count their weight twice; pass both or 0"
+            )
         passed = {name: getattr(self, name) for name in GOAL_FRACTIONS}
         object.__setattr__(self, "goal_fractions", goal_mix(self.n_sampled_goal, **passed))
 

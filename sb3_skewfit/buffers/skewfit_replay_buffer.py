@@ -92,6 +92,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
     estimator_noise_samples = OptionAttribute[int]()
     density_candidates = OptionAttribute[int | None]()
     density_neighbors = OptionAttribute[int | None]()
+    density_candidate_skew = OptionAttribute[float]()
     hazan_lambda = OptionAttribute[float]()
 
     @property
@@ -138,6 +139,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         estimator_noise_samples: int = 1024,
         density_candidates: int | None = None,
         density_neighbors: int | None = None,
+        density_candidate_skew: float = 0.0,
         seed: int | None = None,
         frame_keys: str | Sequence[str] | None = "auto",
         episode_frames_capacity: int | None = None,
@@ -163,6 +165,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             estimator_noise_samples=estimator_noise_samples,
             density_candidates=density_candidates,
             density_neighbors=density_neighbors,
+            density_candidate_skew=density_candidate_skew,
             seed=seed,
             hazan_lambda=hazan_lambda,
             n_sampled_goal=n_sampled_goal,
@@ -256,7 +259,8 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             stats.update(self._follow_density_model(density_model))
             self.skew_active = self.skews(skew)
             if self._log_density_needed:
-                table = self._density_candidates(valid.size)  # positions (into valid) of the table's slots
+                # Positions (into valid) of the slots whose log q is estimated, given the last estimates.
+                table = self._density_candidates(self.log_density[b_idx, e_idx])
                 est_b, est_e = b_idx[table], e_idx[table]
                 log_q = self._estimate_log_density(density_model, est_b, est_e)
                 previous = self.log_density[est_b, est_e].copy()  # the last refresh's model; NaN: new slots
@@ -349,12 +353,19 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         self.log_density[b_idx[rest], e_idx[rest]] = every[rest]
         return np.arange(b_idx.size), every
 
-    def _density_candidates(self, n_valid: int) -> np.ndarray:
-        """Positions (into the valid slots) whose log q a refresh estimates: all, or M uniform."""
-        m = self.options.density_candidates
+    def _density_candidates(self, previous_log_q: np.ndarray) -> np.ndarray:
+        """Positions (into the valid slots, whose last log q estimates are ``previous_log_q``, NaN
+        where none) whose log q a refresh estimates: all, or M drawn without replacement, uniformly
+        or (``density_candidate_skew`` f > 0) from (1 - f) uniform + f the last p_skewed."""
+        n_valid, m = previous_log_q.size, self.options.density_candidates
         if m is None or m >= n_valid:
             return np.arange(n_valid)
-        return np.sort(self.rng.choice(n_valid, size=m, replace=False))
+        f = self.options.density_candidate_skew
+        if f == 0.0 or not np.isfinite(previous_log_q).any():
+            return np.sort(self.rng.choice(n_valid, size=m, replace=False))
+        last = truncate_weights(skew_weights(previous_log_q, self.options.alpha), self.options.max_weight_ratio)
+        p = (1.0 - f) / n_valid + f * last
+        return np.sort(self.rng.choice(n_valid, size=m, replace=False, p=p / p.sum()))
 
     def _check_density_model(self, model: DensityModel) -> None:
         goal_shape = self.density_space.shape
