@@ -84,6 +84,20 @@ def test_tqc_and_ant_entries_train(algo, env_id, tmp_path):
         assert "alpha: -2.5" in config and "reward_scale" in config
 
 
+def test_ant_her_entry_trains_sac_her_on_the_env_goals(tmp_path):
+    """Table 4's reference: SAC + HER on the env's goals, no density model."""
+    args = ["train", "--algo", "sac", "--env", "SkewFit/AntGoal-v0", "--variant", "her", "-n", "320", "-f", "logs"]
+    args += ["--eval-freq", "-1", "--final-eval-episodes", "1", "--verbose", "0", *TINY_SAC, "learning_starts:310"]
+    result = run(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    run_dir = tmp_path / "logs" / "sac" / "SkewFit-AntGoal-v0_1"
+    assert not (run_dir / "vae.pt").exists()
+    config = (run_dir / "SkewFit-AntGoal-v0" / "config.yml").read_text()
+    assert "HerReplayBuffer" in config and "reward_scale" in config
+    final = json.loads((run_dir / "final_evaluation.json").read_text())
+    assert final["n_episodes"] == 1 and len(final["final_xy_distance_values"]) == 1
+
+
 @pytest.mark.parametrize("variant", [None, "her-metric"])
 def test_state_reference_entries_train(variant, tmp_path):
     # The tabletop scenes on their true state: Skew-Fit (MlpVAE over the achieved goals) and SAC + HER.

@@ -378,3 +378,12 @@ SkewFit/AntGoal-v0: &ant
 SkewFit/AntGoal-v0#mle:
   <<: *ant
   replay_buffer_kwargs: {<<: *ant_buffer, alpha: 0.0}
+
+# Table 4's reference: plain SAC + HER on the env's own goals (uniform over the +-3 m goal box),
+# no density model.
+SkewFit/AntGoal-v0#her:
+  <<: *ant
+  replay_buffer_class: HerReplayBuffer
+  replay_buffer_kwargs: {n_sampled_goal: 4, goal_selection_strategy: 'future'}
+  vec_env_wrapper: null
+  callback: null
