@@ -8,7 +8,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers import SkewFitReplayBuffer
-from sb3_skewfit.buffers.density_model import impute_log_density
+from sb3_skewfit.buffers.density_model import draw_density_candidates, impute_log_density
 from sb3_skewfit.skew import skew_weights
 
 
@@ -170,15 +170,23 @@ def test_density_candidates_build_p_skewed_by_sir_over_a_uniform_draw():
         make_buffer(density_candidates=1)
 
 
-def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_candidates():
+def record_candidate_draws(monkeypatch) -> list[np.ndarray]:
+    """The positions each refresh of a buffer draws as its candidates, in order."""
+    import sb3_skewfit.buffers.skewfit_replay_buffer as module
+
+    drawn: list[np.ndarray] = []
+    draw = module.draw_density_candidates
+    monkeypatch.setattr(module, "draw_density_candidates", lambda *a: drawn.append(draw(*a)) or drawn[-1])
+    return drawn
+
+
+def test_density_neighbors_impute_the_other_states_log_q_from_their_nearest_candidates(monkeypatch):
     full, venv = make_buffer(alpha=-1.0, seed=0, size=1000)
     some, _ = make_buffer(alpha=-1.0, seed=0, size=1000, venv=venv, density_candidates=300, density_neighbors=3)
     fill([full, some], venv, 800)
     model = QuadraticDensity((N_BITS,))
     full.refresh(model)
-    candidates = some._density_candidates  # the positions the refresh will draw, recorded
-    drawn = []
-    some._density_candidates = lambda previous: drawn.append(candidates(previous)) or drawn[-1]
+    drawn = record_candidate_draws(monkeypatch)  # the positions the refresh will draw
     stats = some.refresh(model)
     valid = some.valid_slots()
     b, e = np.unravel_index(valid, some.ep_length.shape)
@@ -214,7 +222,7 @@ def test_density_candidate_skew_draws_candidates_from_the_mixture_of_uniform_and
     """Successive sampling without replacement from (1 - f) / n + f * w: exact exclusion
     probabilities for n = 3 slots and M = 2 candidates; a slot without an estimate has only the
     uniform part; uniform without an estimate anywhere or with f = 0."""
-    buffer, _ = make_buffer(alpha=-1.0, seed=0, density_candidates=2, density_neighbors=1, density_candidate_skew=0.5)
+    rng = np.random.default_rng(0)
     previous = np.log(np.array([0.5, 0.3, 0.2]))  # q; w = q^-1 normalised
     w = skew_weights(previous, -1.0)
     p = 0.5 / 3 + 0.5 * w
@@ -227,10 +235,10 @@ def test_density_candidate_skew_draws_candidates_from_the_mixture_of_uniform_and
             out[i] = p[j] * p[k] / (1 - p[j]) + p[k] * p[j] / (1 - p[k])
         return out
 
-    def excluded(previous: np.ndarray, n: int = 6_000) -> np.ndarray:
+    def excluded(previous: np.ndarray, skew: float = 0.5, n: int = 6_000) -> np.ndarray:
         counts = np.zeros(3)
         for _ in range(n):
-            drawn = buffer._density_candidates(previous)
+            drawn = draw_density_candidates(rng, previous, 2, skew, -1.0, None)
             assert drawn.size == 2 and np.all(np.diff(drawn) > 0)
             counts[np.setdiff1d(np.arange(3), drawn)] += 1
         return counts / n
@@ -245,11 +253,13 @@ def test_density_candidate_skew_draws_candidates_from_the_mixture_of_uniform_and
     w_new = skew_weights(with_new, -1.0)
     np.testing.assert_allclose(excluded(with_new), exclusion(0.5 / 3 + 0.5 * w_new), atol=0.02)
     np.testing.assert_allclose(excluded(np.full(3, np.nan)), 1 / 3, atol=0.02)
-    buffer.density_candidate_skew = 0.0
-    np.testing.assert_allclose(excluded(previous), 1 / 3, atol=0.02)
+    np.testing.assert_allclose(excluded(previous, skew=0.0), 1 / 3, atol=0.02)
+    # Every state when M is None or not below their number.
+    np.testing.assert_array_equal(draw_density_candidates(rng, previous, None, 0.5), [0, 1, 2])
+    np.testing.assert_array_equal(draw_density_candidates(rng, previous, 3, 0.5), [0, 1, 2])
 
 
-def test_density_candidate_skew_refreshes_every_state_and_needs_imputation():
+def test_density_candidate_skew_refreshes_every_state_and_needs_imputation(monkeypatch):
     """A refresh with skew-drawn candidates: every stored state gets a log q (own or imputed), the
     second refresh's candidates lean to the states the first p_skewed weighs most."""
     buffer, venv = make_buffer(
@@ -263,9 +273,7 @@ def test_density_candidate_skew_refreshes_every_state_and_needs_imputation():
     first = buffer.log_density[b, e].copy()
     assert np.isfinite(first).all()
     w = skew_weights(first, -1.0)
-    candidates = buffer._density_candidates
-    drawn = []
-    buffer._density_candidates = lambda previous: drawn.append(candidates(previous)) or drawn[-1]
+    drawn = record_candidate_draws(monkeypatch)
     stats = buffer.refresh(model)
     assert stats["n_density_candidates"] == 200 and np.isfinite(buffer.log_density[b, e]).all()
     # The candidates hold 1.6x+ the first p_skewed's mass a uniform draw of 200 of 800 holds (0.25).

@@ -17,8 +17,9 @@ sweep runs, how far p_skewed moves when those values come from
   uniform distribution and half the older VAE's p_skewed, so that the states the skew weighs most
   get their own estimate, the others their nearest candidate's;
 - ``M by the older M-candidate p_skewed, k = 1``: the same as the buffer does it
-  (``density_candidate_skew=0.5``, the buffer's own draw), the older p_skewed itself from an
-  M-candidate, k = 1 refresh of the older VAE (its imputation in the final VAE's latents);
+  (``density_candidate_skew=0.5``, the buffers' own ``draw_density_candidates``), the older
+  p_skewed itself from an M-candidate, k = 1 refresh of the older VAE (its imputation in the final
+  VAE's latents);
 - ``every state, N = n`` (``--fewer-samples``): every state estimated by the final VAE with fewer
   importance samples (IWAE N = n; n = 1 is the ELBO), which at N = 10 / n times the states costs as
   much as M = n / 10 of them at N = 10;
@@ -52,7 +53,6 @@ import os
 import re
 import sys
 import time
-from dataclasses import replace
 
 import numpy as np
 
@@ -211,7 +211,7 @@ def main(argv: list[str] | None = None) -> None:
     from stable_baselines3.common.save_util import load_from_pkl
 
     import sb3_skewfit.envs  # noqa: F401  (registers the envs)
-    from sb3_skewfit.buffers.density_model import impute_log_density
+    from sb3_skewfit.buffers.density_model import draw_density_candidates, impute_log_density
     from sb3_skewfit.skew import skew_weights, total_variation, truncate_weights
     from sb3_skewfit.vae import load_vae
 
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> None:
         "others the older VAE's ('+ shift': shifted by the mean change of the M); 'M fresh, k = 1': the others",
         "their nearest candidate's (achieved-goal space); 'M fresh only': p_skewed over the M alone; 'by the",
         "older p_skewed': the M drawn half uniformly, half by the older VAE's p_skewed ('M-candidate': by",
-        "the buffer's density_candidate_skew=0.5 draw, from an M-candidate, k = 1 refresh of it); 'every state,",
+        "the buffers' density_candidate_skew=0.5 draw, from an M-candidate, k = 1 refresh of it); 'every state,",
         "N = n': every state by the final VAE with n importance samples (the full refresh: the run's N).",
         "",
         "| run | states | older VAE (steps before the end) | p_skewed from | alpha | TV to full | ESS fraction |"
@@ -260,7 +260,6 @@ def main(argv: list[str] | None = None) -> None:
         alpha, max_ratio = buffer.options.alpha, buffer.options.max_weight_ratio
         spread_alpha = alpha_for_ess(full, args.spread_ess)
         every = np.arange(valid.size)
-        options = buffer.options
         older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
         p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()  # half uniform, half the older p_skewed
         variants = [("full (again)", every, again), ("stale (every state)", every, stale)]
@@ -283,17 +282,15 @@ def main(argv: list[str] | None = None) -> None:
             others = np.setdiff1d(every, by_weight)
             weighted[others] = impute_log_density(points[by_weight], again[by_weight], points[others], 1)
             # As the buffer does it (density_candidate_skew=0.5): the last refresh an M-candidate one
-            # (k = 1) of the older VAE, the draw the buffer's own.
+            # (k = 1) of the older VAE, the draw the buffers' own.
             old_pick = np.sort(rng.choice(valid.size, size=m, replace=False))
             last = stale.copy()
             old_rest = np.setdiff1d(every, old_pick)
             last[old_rest] = impute_log_density(points[old_pick], stale[old_pick], points[old_rest], 1)
-            buffer.options = replace(options, density_candidates=m, density_neighbors=1, density_candidate_skew=0.5)
-            chained_pick = buffer._density_candidates(last)
+            chained_pick = draw_density_candidates(rng, last, m, 0.5, alpha, max_ratio)
             chained = again.copy()
             chained_rest = np.setdiff1d(every, chained_pick)
             chained[chained_rest] = impute_log_density(points[chained_pick], again[chained_pick], points[chained_rest], 1)
-            buffer.options = options
             variants += [
                 (f"M = {m} fresh, rest stale", every, mixed),
                 (f"M = {m} fresh, rest stale + shift", every, shifted),

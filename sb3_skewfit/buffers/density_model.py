@@ -7,6 +7,8 @@ from typing import Any, Protocol
 import numpy as np
 import torch as th
 
+from sb3_skewfit.skew import skew_weights, truncate_weights
+
 
 class DensityModel(Protocol):
     """What the buffer needs of a density model (both VAEs of :mod:`sb3_skewfit.vae` are one)."""
@@ -52,3 +54,34 @@ def impute_log_density(
         nearest = distance.topk(k, dim=1, largest=False).indices
         out[start : start + len(block)] = values[nearest].mean(1).numpy()
     return out
+
+
+def draw_density_candidates(
+    rng: np.random.Generator,
+    previous_log_q: np.ndarray,
+    m: int | None,
+    skew: float = 0.0,
+    alpha: float = -1.0,
+    max_weight_ratio: float | None = None,
+) -> np.ndarray:
+    """Sorted positions of the M states (of ``previous_log_q.size``) whose log q a refresh
+    estimates (the buffers' ``density_candidates``): all of them when M is None or at least their
+    number, else M drawn without replacement from ``(1 - skew) * uniform + skew * p_skewed`` of the
+    last estimates ``previous_log_q`` (q^alpha, truncated as the buffer does; a NaN estimate, a state
+    stored since, has only the uniform part). Uniform with ``skew = 0`` or no estimate at all.
+
+    :param rng: the buffer's generator
+    :param previous_log_q: (N,) the last refresh's log q of each state, NaN where none
+    :param m: M, or None for every state
+    :param skew: the weight of the last p_skewed in the draw, in [0, 1]
+    :param alpha: the skew exponent of that p_skewed
+    :param max_weight_ratio: its truncation (None: none)
+    :return: (min(M, N),) int positions, increasing
+    """
+    n = previous_log_q.size
+    if m is None or m >= n:
+        return np.arange(n)
+    if skew == 0.0 or not np.isfinite(previous_log_q).any():
+        return np.sort(rng.choice(n, size=m, replace=False))
+    p = (1.0 - skew) / n + skew * truncate_weights(skew_weights(previous_log_q, alpha), max_weight_ratio)
+    return np.sort(rng.choice(n, size=m, replace=False, p=p / p.sum()))

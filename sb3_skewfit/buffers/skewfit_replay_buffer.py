@@ -40,7 +40,7 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.her.goal_selection_strategy import GoalSelectionStrategy
 
 from sb3_skewfit.buffers.compact_her_replay_buffer import CompactHerReplayBuffer
-from sb3_skewfit.buffers.density_model import DensityModel, impute_log_density
+from sb3_skewfit.buffers.density_model import DensityModel, draw_density_candidates, impute_log_density
 from sb3_skewfit.buffers.options import OptionAttribute, SkewFitReplayBufferOptions
 from sb3_skewfit.seeding import make_generator
 from sb3_skewfit.skew import (
@@ -259,8 +259,11 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
             stats.update(self._follow_density_model(density_model))
             self.skew_active = self.skews(skew)
             if self._log_density_needed:
-                # Positions (into valid) of the slots whose log q is estimated, given the last estimates.
-                table = self._density_candidates(self.log_density[b_idx, e_idx])
+                # Positions (into valid) of the slots whose log q is estimated, drawn given the last estimates.
+                o, last = self.options, self.log_density[b_idx, e_idx]
+                table = draw_density_candidates(
+                    self.rng, last, o.density_candidates, o.density_candidate_skew, o.alpha, o.max_weight_ratio
+                )
                 est_b, est_e = b_idx[table], e_idx[table]
                 log_q = self._estimate_log_density(density_model, est_b, est_e)
                 previous = self.log_density[est_b, est_e].copy()  # the last refresh's model; NaN: new slots
@@ -352,20 +355,6 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
         every[rest] = impute_log_density(points[table], log_q, points[rest], k)
         self.log_density[b_idx[rest], e_idx[rest]] = every[rest]
         return np.arange(b_idx.size), every
-
-    def _density_candidates(self, previous_log_q: np.ndarray) -> np.ndarray:
-        """Positions (into the valid slots, whose last log q estimates are ``previous_log_q``, NaN
-        where none) whose log q a refresh estimates: all, or M drawn without replacement, uniformly
-        or (``density_candidate_skew`` f > 0) from (1 - f) uniform + f the last p_skewed."""
-        n_valid, m = previous_log_q.size, self.options.density_candidates
-        if m is None or m >= n_valid:
-            return np.arange(n_valid)
-        f = self.options.density_candidate_skew
-        if f == 0.0 or not np.isfinite(previous_log_q).any():
-            return np.sort(self.rng.choice(n_valid, size=m, replace=False))
-        last = truncate_weights(skew_weights(previous_log_q, self.options.alpha), self.options.max_weight_ratio)
-        p = (1.0 - f) / n_valid + f * last
-        return np.sort(self.rng.choice(n_valid, size=m, replace=False, p=p / p.sum()))
 
     def _check_density_model(self, model: DensityModel) -> None:
         goal_shape = self.density_space.shape
