@@ -212,7 +212,7 @@ def main(argv: list[str] | None = None) -> None:
 
     import sb3_skewfit.envs  # noqa: F401  (registers the envs)
     from sb3_skewfit.buffers.density_model import draw_density_candidates, impute_log_density
-    from sb3_skewfit.skew import skew_weights, total_variation, truncate_weights
+    from sb3_skewfit.skew import total_variation
     from sb3_skewfit.vae import load_vae
 
     th.set_num_threads(args.threads)
@@ -260,8 +260,6 @@ def main(argv: list[str] | None = None) -> None:
         alpha, max_ratio = buffer.options.alpha, buffer.options.max_weight_ratio
         spread_alpha = alpha_for_ess(full, args.spread_ess)
         every = np.arange(valid.size)
-        older_w = truncate_weights(skew_weights(stale, alpha), max_ratio)
-        p_pick = 0.5 / valid.size + 0.5 * older_w / older_w.sum()  # half uniform, half the older p_skewed
         variants = [("full (again)", every, again), ("stale (every state)", every, stale)]
         n_full = buffer.options.n_importance_samples
         for n in (n for n in args.fewer_samples if n < n_full):
@@ -277,7 +275,7 @@ def main(argv: list[str] | None = None) -> None:
             shifted[rest] += float(np.mean(again[pick] - stale[pick]))
             near = again.copy()
             near[rest] = impute_log_density(points[pick], again[pick], points[rest], 1)
-            by_weight = np.sort(rng.choice(valid.size, size=m, replace=False, p=p_pick / p_pick.sum()))
+            by_weight = draw_density_candidates(rng, stale, m, 0.5, alpha, max_ratio)  # half by the older p_skewed
             weighted = again.copy()
             others = np.setdiff1d(every, by_weight)
             weighted[others] = impute_log_density(points[by_weight], again[by_weight], points[others], 1)
