@@ -9,6 +9,9 @@
 # latent rewards stay exact). What it saves and how far its goals move from the full refresh's:
 # docs/measurements.md, "At 100K stored frames", "At a spread p_skewed" and "On trained runs";
 # listed on docs/deviations.md.
+# A second one, for the cost too: SAC's batch is 256, the documented CPU variant (Table 2: "1024 -
+# smaller batch sizes work as well"); on Visual Door 256 matched 1024 over 3 seeds
+# (docs/results/visual_door.md, "SAC's batch"), and a 100K-step run fits a session side by side.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --seeds 0    # resumable; one seed first
 # The pusher's fitted-prior arms (App. C.3): sweeps/visual_pusher_prior.yml, into the same --out folder.
 #   sb3_skewfit sweep sweeps/visual_pusher_pickup_table2.yml --report
@@ -17,8 +20,9 @@ algos: [sac]
 envs: [SkewFit/VisualPickup-v0, SkewFit/VisualPusher-v0]
 variants: [null, rig]
 seeds: [0, 1, 2]
+params: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1", "replay_buffer_kwargs.density_candidate_skew:0.5", "batch_size:256"]  # every run
 overrides:
-  m10k: ["replay_buffer_kwargs.density_candidates:10000", "replay_buffer_kwargs.density_neighbors:1", "replay_buffer_kwargs.density_candidate_skew:0.5"]
+  m10k_b256: []
 n_timesteps: 100000
 save_freq: 5000
 train_args: ["--eval-freq", "10000", "--eval-episodes", "50", "--final-eval-episodes", "100", "--verbose", "0"]

@@ -59,6 +59,17 @@ def test_sweep_file_gives_every_combination(tmp_path):
     assert resumed[resumed.index("-i") + 1] == "m.zip" and resumed[resumed.index("-n") + 1] == "200"
 
 
+def test_sweep_wide_params_come_before_each_overrides_own(tmp_path):
+    path = tiny_sweep(tmp_path, params=["gamma:0.95", "batch_size:32"], overrides={"a": [], "b": ["gamma:0.9"]})
+    runs = {r.override: r for r in Sweep.from_file(str(path)).runs() if r.variant is None}
+    assert runs["a"].params == ("gamma:0.95", "batch_size:32")
+    cmd = runs["b"].train_command("LOGS")
+    assert cmd[cmd.index("-params") + 1 :] == ["gamma:0.95", "batch_size:32", "gamma:0.9"]
+    from sb3_skewfit.zoo.config import parse_store_dict
+
+    assert parse_store_dict(list(runs["b"].params)) == {"gamma": 0.9, "batch_size": 32}  # the override's key wins
+
+
 def test_overrides_flag_selects_points_of_a_sweep(tmp_path):
     path = tiny_sweep(tmp_path, overrides={"alpha0": ["gamma:0.9"], "alpha-1": [], "alpha-0.5": []})
     result = run_cli(["sweep", str(path), "--overrides", "alpha-1", "alpha0", "--dry-run"], tmp_path)
@@ -78,6 +89,7 @@ def test_overrides_flag_selects_points_of_a_sweep(tmp_path):
         ({"n_timesteps": 0}, "n_timesteps must be an integer >= 1"),
         ({"overrides": {"bad name": []}}, "override name 'bad name'"),
         ({"overrides": {"a": ["gamma=0.9"]}}, "list of -params values 'key:value'"),
+        ({"params": "gamma:0.9"}, "params must be a list of -params values 'key:value'"),
         ({"train_args": ["--seed", "3"]}, "train_args may not set --seed"),
         ({"colour": "red"}, r"unknown keys \['colour'\]"),
     ],

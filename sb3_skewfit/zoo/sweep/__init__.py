@@ -34,6 +34,7 @@ The sweep file (YAML; each key can also be given as a flag)::
     overrides:                       # name -> rl_zoo3 -params of every run with that name
       default: []
       gamma98: ["gamma:0.98"]
+    params: ["batch_size:256"]       # -params of every run, before its override's (a key in both: the override's)
     train_args: ["--eval-freq", "5000", "--eval-episodes", "50"]
     gpus_per_run: 0                  # Ray only
     compare: [[sac mle, sac her]]    # --report: these methods also against each other (first minus second)

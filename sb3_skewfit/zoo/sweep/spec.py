@@ -86,6 +86,11 @@ class RunSpec:
         return cmd
 
 
+def _check_params(what: str, params: Any) -> None:
+    if not isinstance(params, list) or not all(isinstance(p, str) and ":" in p for p in params):
+        raise SweepError(f"sweep: {what} must be a list of -params values 'key:value', got {params!r}")
+
+
 @dataclass
 class Sweep:
     """A sweep file: the runs and where they live."""
@@ -98,6 +103,7 @@ class Sweep:
     n_timesteps: int = 30000
     save_freq: int = 5000
     overrides: dict[str, list[str]] = field(default_factory=lambda: {"default": []})
+    params: list[str] = field(default_factory=list)
     train_args: list[str] = field(default_factory=list)
     gpus_per_run: float = 0.0
     name: str | None = None
@@ -121,8 +127,8 @@ class Sweep:
         for name, params in self.overrides.items():
             if not re.fullmatch(r"[A-Za-z0-9._=+-]+", str(name)):
                 raise SweepError(f"sweep: override name {name!r} must be letters, digits and ._=+- (it names run folders)")
-            if not isinstance(params, list) or not all(isinstance(p, str) and ":" in p for p in params):
-                raise SweepError(f"sweep: override {name!r} must be a list of -params values 'key:value', got {params!r}")
+            _check_params(f"override {name!r}", params)
+        _check_params("params", self.params)
         self._check_compare()
         if not all(isinstance(a, str) for a in self.train_args):
             raise SweepError(f"sweep: train_args must be a list of strings, got {self.train_args!r}")
@@ -186,7 +192,7 @@ class Sweep:
                 name,
                 seed,
                 self.n_timesteps,
-                tuple(params),
+                (*self.params, *params),  # the override's own come last: a key in both is the override's
                 tuple(self.train_args),
                 self.save_freq,
                 float(self.gpus_per_run),
