@@ -91,6 +91,58 @@ def _fake_run(out, run_id, env, seed, successes, alpha):
     (run_dir / "attempts.jsonl").write_text(json.dumps({"start": "fresh"}) + "\n")
 
 
+def _fake_unfinished_run(out, run_id, env, steps, distances, saved_steps):
+    """A run stopped part-way as the runner leaves it: attempts, the saved configs, rl_zoo3's
+    evaluations.npz so far and a complete checkpoint set at ``saved_steps``; no result.json."""
+    run_dir = out / "runs" / run_id
+    folder = run_dir / "logs" / "sac" / f"{env.replace('/', '-')}_1"
+    params = folder / env.replace("/", "-")
+    params.mkdir(parents=True)
+    (params / "config.yml").write_text("- - replay_buffer_class\n  - SkewFitReplayBuffer\n- - alpha: -1.0\n")
+    (params / "args.yml").write_text("- - algo\n  - sac\n")
+    episodes = np.array([[d - 0.01, d + 0.01] for d in distances])
+    np.savez(folder / "evaluations.npz", timesteps=np.array(steps), results=-episodes, final_distance=episodes)
+    (folder / f"rl_model_{saved_steps}_steps.zip").write_bytes(b"model")
+    (folder / f"rl_model_{saved_steps}_steps.complete").write_text(json.dumps({"model": f"rl_model_{saved_steps}_steps.zip"}))
+    lines = [{"start": "fresh"}, {"start": f"resumed at {steps[0]} steps"}]
+    (run_dir / "attempts.jsonl").write_text("".join(json.dumps(a) + "\n" for a in lines))
+
+
+def test_report_of_unfinished_runs_is_rebuilt_from_their_exported_partial_data(tmp_path):
+    out = tmp_path / "sweep"
+    env = "SkewFit/FourRooms-v0"
+    sweep = Sweep(out=str(out), envs=[env], variants=[None, "her"], seeds=[0, 1], n_timesteps=100)
+    runs = {(s.variant, s.seed): s for s in sweep.runs()}
+    _fake_run(out, runs[(None, 0)].run_id, env, 0, [1, 1, 0, 1], -1.0)
+    _fake_run(out, runs[("her", 0)].run_id, env, 0, [0, 1, 0, 0], 0.0)
+    _fake_unfinished_run(out, runs[(None, 1)].run_id, env, [20, 40, 60], [0.30, 0.20, 0.125], saved_steps=60)
+    (out / "runs" / runs[("her", 1)].run_id).mkdir(parents=True)  # started, nothing evaluated yet
+    paths = report(sweep, table="partial.md")
+    table = open(paths["table"]).read()
+    exported = out / "report" / "runs" / runs[(None, 1)].run_id
+    partial = json.loads((exported / "partial.json").read_text())
+    assert not (exported / "result.json").exists() and (exported / "config.yml").is_file()
+    assert [e["step"] for e in partial["evaluations"]] == [20, 40, 60] and partial["saved_steps"] == 60
+    assert partial["evaluations"][-1]["final_distance"] == pytest.approx(0.125)  # the mean over episodes
+    assert [a["start"] for a in partial["attempt_log"]] == ["fresh", "resumed at 20 steps"]
+    assert not (out / "report" / "runs" / runs[("her", 1)].run_id).exists()
+    # Listed as not finished, with its save and last evaluation; counted in no final cell.
+    line = next(x for x in table.splitlines() if x.startswith(f"| {runs[(None, 1)].run_id} |"))
+    assert line == f"| {runs[(None, 1)].run_id} | 60 | fresh; resumed at 20 | 20, 40, 60 | final distance 0.125 |"
+    assert f"| {env} | sac default | -1 | 1 of 2 |" in table
+    rows = json.loads(open(paths["json"]).read())
+    assert {(r["seed"], r["finished"]) for r in rows if r["variant"] == "default"} == {(0, True), (1, False)}
+    # The committed report alone (the runs are gone) gives the same table and evaluations.
+    shutil.rmtree(out / "runs")
+    again = report(sweep, table="partial.md")
+    assert open(again["table"]).read() == table and json.loads(open(again["json"]).read()) == rows
+    # Once the run finishes, its result replaces the partial record.
+    _fake_run(out, runs[(None, 1)].run_id, env, 1, [1, 1, 1, 1], -1.0)
+    done = open(report(sweep, table="partial.md")["table"]).read()
+    assert not (exported / "partial.json").exists() and (exported / "result.json").is_file()
+    assert f"| {env} | sac default | -1 | 2 of 2 |" in done and "Runs not finished" not in done
+
+
 def test_report_is_rebuilt_from_the_exported_raw_data(tmp_path):
     out = tmp_path / "sweep"
     env = "SkewFit/FourRooms-v0"

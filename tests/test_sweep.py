@@ -144,7 +144,10 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
         cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
     )
     deadline = time.time() + 300
-    while time.time() < deadline and not all(list(r.glob("logs/sac/*/rl_model_200_steps.complete")) for r in runs):
+    while time.time() < deadline and not (
+        all(list(r.glob("logs/sac/*/rl_model_200_steps.complete")) for r in runs)
+        and any(list(r.glob("logs/sac/*/evaluations.npz")) for r in runs)  # for the partial report below
+    ):
         assert sweep.poll() is None, sweep.stdout.read().decode()[-3000:]
         time.sleep(0.2)
     os.killpg(sweep.pid, signal.SIGKILL)
@@ -152,6 +155,16 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
     interrupted = [r for r in runs if not (r / "result.json").exists()]
     assert interrupted, "the sweep finished before it was killed: nothing was tested"
     assert all(newest_checkpoint(str(r), "sac") is not None for r in interrupted)
+    # A report now lists the interrupted runs with what they reached: their curve so far and the
+    # step of the save they resume from.
+    table = open(report(Sweep.from_file(str(path), out=str(out)), table="partial.md")["table"]).read()
+    evaluated = [r for r in interrupted if list(r.glob("logs/sac/*/evaluations.npz"))]
+    assert evaluated, "no interrupted run had evaluated yet: the partial report was not tested"
+    for r in evaluated:
+        partial = json.loads((out / "report" / "runs" / r.name / "partial.json").read_text())
+        assert partial["saved_steps"] == newest_checkpoint(str(r), "sac")[1] >= 200
+        assert partial["evaluations"] and partial["attempt_log"][0]["start"] == "fresh"
+        assert f"| {r.name} | {partial['saved_steps']:,} | fresh |" in table
 
     result = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
@@ -191,6 +204,7 @@ def test_sweep_killed_mid_run_finishes_on_rerun_with_each_run_done_once(tmp_path
 
     # The report: every evaluation, curves and the table of final metrics.
     paths = report(Sweep.from_file(str(path), out=str(out)))
+    assert not list((out / "report" / "runs").glob("*/partial.json"))  # every run finished
     rows = json.loads(open(paths["json"]).read())
     assert {(row["variant"], row["alpha"]) for row in rows} == {("default", -2.0), ("mle", 0.0)}
     assert {400, 600} <= {row["step"] for row in rows}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import glob
 import json
@@ -14,10 +15,13 @@ from typing import Any
 from sb3_skewfit.statistics import compare_arms, format_comparison, format_summary, seed_summary
 from sb3_skewfit.zoo.sweep.runs import (
     ATTEMPTS_NAME,
+    PARTIAL_NAME,
     RESULT_NAME,
+    collect_partial,
     config_alpha,
     experiment_folders,
     exported_run_dir,
+    read_attempts,
     read_result,
     result_steps,
     run_evaluations,
@@ -31,17 +35,29 @@ def read_results(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     return {spec.run_id: read_result(os.path.join(sweep.out, "runs", spec.run_id)) for spec in sweep.runs()}
 
 
-def iter_evaluation_rows(sweep: Sweep, results: dict[str, dict[str, Any] | None] | None = None) -> Iterator[dict[str, Any]]:
+def iter_evaluation_rows(
+    sweep: Sweep,
+    results: dict[str, dict[str, Any] | None] | None = None,
+    partials: dict[str, dict[str, Any] | None] | None = None,
+) -> Iterator[dict[str, Any]]:
     """One row per (run, evaluation step, metric), finished and partial runs alike (``results``:
-    :func:`read_results` of the sweep, read here when not given)."""
+    :func:`read_results` of the sweep, read here when not given; ``partials``: the unfinished
+    runs' exported records, :func:`read_exported_partials`, read from the run folders when not given)."""
     results = read_results(sweep) if results is None else results
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
         result = results[spec.run_id]
-        if result is None and not os.path.isdir(run_dir):
-            continue
-        evaluations = result["evaluations"] if result else run_evaluations(run_dir, spec.algo)
-        alpha = result["alpha"] if result else config_alpha(experiment_folders(run_dir, spec.algo))
+        if result is None and partials is not None:
+            partial = partials[spec.run_id]
+            if partial is None:
+                continue
+            evaluations, alpha = partial["evaluations"], partial["alpha"]
+        elif result is None:
+            if not os.path.isdir(run_dir):
+                continue
+            evaluations, alpha = run_evaluations(run_dir, spec.algo), config_alpha(experiment_folders(run_dir, spec.algo))
+        else:
+            evaluations, alpha = result["evaluations"], result["alpha"]
         for row in evaluations:
             for metric, value in row.items():
                 if metric == "step":
@@ -69,37 +85,53 @@ def method_label(row: dict[str, Any]) -> str:
 
 
 def export_raw(sweep: Sweep) -> dict[str, str]:
-    """Copy the raw data of every finished run into ``<out>/report/runs/<run id>/`` (small files,
-    to commit beside a table): ``result.json`` (spec, alpha, attempts, the learning curve and the
-    final evaluation with its per-episode values), ``config.yml`` (rl_zoo3's saved config) and
-    ``resolved_config.py`` (the config the run was trained from). Runs already exported and no
-    longer on disk are kept. Return run id -> the exported folder."""
+    """Copy the raw data of every run into ``<out>/report/runs/<run id>/`` (small files, to commit
+    beside a table): ``result.json`` of a finished run (spec, alpha, attempts, the learning curve
+    and the final evaluation with its per-episode values) or ``partial.json`` of one that has not
+    finished (spec, alpha, attempts, the curve so far and the step of its newest save:
+    :func:`~sb3_skewfit.zoo.sweep.runs.collect_partial`), ``config.yml`` (rl_zoo3's saved config)
+    and ``resolved_config.py`` (the config the run was trained from). Runs already exported and
+    no longer on disk are kept; a run's ``partial.json`` goes once it has finished. Return run id
+    -> the exported folder."""
     exported: dict[str, str] = {}
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
         target = exported_run_dir(sweep.out, spec.run_id)
         result = read_result(run_dir)
+        folders = experiment_folders(run_dir, spec.algo)
         if result is None:
-            if os.path.isfile(os.path.join(target, RESULT_NAME)):
+            partial = collect_partial(spec, run_dir) if os.path.isdir(run_dir) else None
+            if partial is not None and not os.path.isfile(os.path.join(target, RESULT_NAME)):
+                os.makedirs(target, exist_ok=True)
+                _write_json(os.path.join(target, PARTIAL_NAME), partial)
+                _copy_config_files(folders, target)
+            if any(os.path.isfile(os.path.join(target, name)) for name in (RESULT_NAME, PARTIAL_NAME)):
                 exported[spec.run_id] = target
             continue
-        folders = experiment_folders(run_dir, spec.algo)
         os.makedirs(target, exist_ok=True)
         full = dict(result)
         final_path = os.path.join(folders[-1], "final_evaluation.json") if folders else ""
         if os.path.isfile(final_path):
             with open(final_path) as f:
                 full["final"] = json.load(f)  # with the per-episode values
-        attempts_path = os.path.join(run_dir, ATTEMPTS_NAME)
-        if os.path.isfile(attempts_path):
-            with open(attempts_path) as f:
-                full["attempt_log"] = [json.loads(line) for line in f if line.strip()]
-        with open(os.path.join(target, RESULT_NAME), "w") as f:
-            json.dump(full, f, indent=1)
-        for name, source in _config_files(folders).items():
-            shutil.copyfile(source, os.path.join(target, name))
+        if os.path.isfile(os.path.join(run_dir, ATTEMPTS_NAME)):
+            full["attempt_log"] = read_attempts(run_dir)
+        _write_json(os.path.join(target, RESULT_NAME), full)
+        _copy_config_files(folders, target)
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(os.path.join(target, PARTIAL_NAME))  # superseded by the result
         exported[spec.run_id] = target
     return exported
+
+
+def _write_json(path: str, data: Any) -> None:
+    with open(path, "w") as f:
+        json.dump(data, f, indent=1)
+
+
+def _copy_config_files(folders: list[str], target: str) -> None:
+    for name, source in _config_files(folders).items():
+        shutil.copyfile(source, os.path.join(target, name))
 
 
 def _conf_file(args_path: str) -> str | None:
@@ -132,6 +164,20 @@ def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id)) for spec in sweep.runs()}
 
 
+def read_exported_partials(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
+    """Run id -> the exported ``partial.json`` of a run that has not finished (:func:`export_raw`),
+    None where there is none."""
+    records: dict[str, dict[str, Any] | None] = {}
+    for spec in sweep.runs():
+        path = os.path.join(exported_run_dir(sweep.out, spec.run_id), PARTIAL_NAME)
+        if os.path.isfile(path):
+            with open(path) as f:
+                records[spec.run_id] = json.load(f)
+        else:
+            records[spec.run_id] = None
+    return records
+
+
 def _final_label(metric: str) -> str:
     """The column of a final metric: ``final_distance`` as it is, ``success_rate`` as ``final success_rate``."""
     return metric.replace("_", " ") if metric.startswith("final_") else f"final {metric.replace('_', ' ')}"
@@ -143,14 +189,15 @@ def _final_value(result: dict[str, Any], metric: str) -> float | None:
 
 
 def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str, str]:
-    """Write ``<out>/report/``: the raw data of every finished run (:func:`export_raw`),
+    """Write ``<out>/report/``: the raw data of every run, finished or not (:func:`export_raw`),
     evaluations.csv/.json, curves_<metric>.png, the table ``table`` (results.md; a sweep
     restricted to some seeds may name its own) and its comparisons (JSON); return the paths.
     A table of another name gets its own evaluations and curves (``<stem>_evaluations.csv``,
     ``<stem>_curves_<metric>.png``), so one report per set of seeds leaves the others' intact.
 
     The table is built from the exported raw files alone, so a committed report folder rebuilds
-    it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone.
+    it (``--report`` with ``--out`` at the folder that holds ``report/``) where the runs are gone,
+    a partial table (runs not finished: their curves so far and the step of their newest save) too.
     Each final metric is the mean over seeds, the sample std and the 95% t interval, with n
     (:mod:`sb3_skewfit.statistics`); every method is compared with the env's first method, and
     the pairs of the sweep's ``compare`` with each other (difference, Welch 95% interval, Welch's t-test).
@@ -159,7 +206,8 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     os.makedirs(folder, exist_ok=True)
     export_raw(sweep)
     run_results = read_exported(sweep)
-    rows = list(iter_evaluation_rows(sweep, run_results))
+    partials = {k: None if run_results[k] else v for k, v in read_exported_partials(sweep).items()}
+    rows = list(iter_evaluation_rows(sweep, run_results, partials))
     stem = os.path.splitext(table)[0]
     prefix = "" if stem == "results" else f"{stem}_"
     paths = {
@@ -213,6 +261,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
         lines.append(f"No run of seeds {', '.join(map(str, sweep.seeds))} has finished yet.")
     lines += _comparison_lines(finals, metrics, sweep.compare)
     lines += _resume_lines(finals)
+    lines += _partial_lines([p for spec in sweep.runs() if (p := partials[spec.run_id]) is not None])
     with open(paths["table"], "w") as f:
         f.write("\n".join(lines) + "\n")
     paths["comparisons"] = os.path.join(folder, f"{stem}_comparisons.json")
@@ -308,7 +357,7 @@ def _comparison_lines(
 
 
 def _attempt_starts(result: dict[str, Any]) -> list[str]:
-    """How each attempt of a finished run began: ``fresh`` or ``resumed at N`` (the step of the save)."""
+    """How each attempt of a run began: ``fresh`` or ``resumed at N`` (the step of the save)."""
     starts = []
     for attempt in result.get("attempt_log", []):
         match = re.fullmatch(r"resumed at (\d+) steps", str(attempt.get("start", "")))
@@ -333,6 +382,29 @@ def _resume_lines(finals: dict[tuple[str, str], list[dict[str, Any]]]) -> list[s
     for r, starts in resumed:
         steps = ", ".join(f"{int(e['step']):,}" for e in r["evaluations"])
         lines.append(f"| {r['run_id']} | {'; '.join(starts)} | {steps or '-'} |")
+    return lines
+
+
+def _partial_lines(partials: list[dict[str, Any]]) -> list[str]:
+    """The runs not finished when the report was made: the step of the newest save (where the same
+    sweep resumes them), how each attempt began, and the curve so far."""
+    if not partials:
+        return []
+    lines = [
+        "",
+        "Runs not finished when this report was made (partial: each run's `partial.json`): the step of "
+        "its newest save, where the same sweep command resumes it; how each attempt began; its last "
+        "evaluation (mean over the evaluation's episodes).",
+        "",
+        "| run | saved at | attempts | evaluation steps | last evaluation |",
+        "|---|---|---|---|---|",
+    ]
+    for p in partials:
+        saved = f"{int(p['saved_steps']):,}" if p.get("saved_steps") is not None else "-"
+        steps = ", ".join(f"{int(e['step']):,}" for e in p["evaluations"])
+        last = p["evaluations"][-1]
+        values = ", ".join(f"{k.replace('_', ' ')} {v:.3f}" for k, v in last.items() if k not in ("step", "reward"))
+        lines.append(f"| {p['run_id']} | {saved} | {'; '.join(_attempt_starts(p)) or '-'} | {steps} | {values or '-'} |")
     return lines
 
 

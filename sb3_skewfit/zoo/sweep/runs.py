@@ -16,12 +16,14 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import asdict
 from typing import Any
 
-from sb3_skewfit.checkpoint_files import atomic_write, final_save
+from sb3_skewfit.checkpoint_files import atomic_write, final_save, newest_complete
 from sb3_skewfit.zoo.resume import process_alive, resolve_resume
 from sb3_skewfit.zoo.sweep.spec import RunSpec, Sweep
 
 LOCK_NAME = ".lock"
 RESULT_NAME = "result.json"
+#: What ``sweep --report`` exports of a run that has not finished (:func:`collect_partial`).
+PARTIAL_NAME = "partial.json"
 ATTEMPTS_NAME = "attempts.jsonl"
 LOCK_REFRESH_S = 10.0
 #: A lock written on another host and not refreshed for this long belongs to a dead holder.
@@ -282,8 +284,7 @@ def collect_result(spec: RunSpec, run_dir: str) -> dict[str, Any]:
     if folders and os.path.isfile(os.path.join(folders[-1], "final_evaluation.json")):
         with open(os.path.join(folders[-1], "final_evaluation.json")) as f:
             final = json.load(f)
-    with open(os.path.join(run_dir, ATTEMPTS_NAME)) as f:
-        attempts = [json.loads(line) for line in f if line.strip()]
+    attempts = read_attempts(run_dir)
     return {
         "run_id": spec.run_id,
         "spec": asdict(spec),
@@ -292,6 +293,34 @@ def collect_result(spec: RunSpec, run_dir: str) -> dict[str, Any]:
         "evaluations": run_evaluations(run_dir, spec.algo),
         "attempts": len(attempts),
         "finished": time.time(),
+    }
+
+
+def read_attempts(run_dir: str) -> list[dict[str, Any]]:
+    """The run's ``attempts.jsonl``: how each attempt began (empty if it has none)."""
+    path = os.path.join(run_dir, ATTEMPTS_NAME)
+    if not os.path.isfile(path):
+        return []
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def collect_partial(spec: RunSpec, run_dir: str) -> dict[str, Any] | None:
+    """What a run that has not finished reports: its spec, the learning curve so far, the step of
+    its newest complete save (where the same sweep resumes it; None if it saved none) and its
+    attempts. None if it has no evaluation yet."""
+    evaluations = run_evaluations(run_dir, spec.algo)
+    if not evaluations:
+        return None
+    folders = experiment_folders(run_dir, spec.algo)
+    saves = [save[0] for folder in folders if (save := newest_complete(folder)) is not None]
+    return {
+        "run_id": spec.run_id,
+        "spec": asdict(spec),
+        "alpha": config_alpha(folders),
+        "evaluations": evaluations,
+        "saved_steps": max(saves, default=None),
+        "attempt_log": read_attempts(run_dir),
     }
 
 
