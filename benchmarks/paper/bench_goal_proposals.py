@@ -147,6 +147,25 @@ def describe(obj: np.ndarray, env_id: str, low: np.ndarray, high: np.ndarray, st
     return f"{std} | {histogram_entropy(obj, low, high):.3f} | {share}"
 
 
+def skew_line(label: str, stats: dict[str, float] | None) -> str:
+    """A row of the p_skewed table from a buffer's ``refresh_stats`` (dashes where a value is missing:
+    a buffer that never skewed, or one saved before the statistic existed)."""
+    stats = stats or {}
+
+    def cell(key: str, fmt: str) -> str:
+        return format(stats[key], fmt) if key in stats else "-"
+
+    span = (
+        f"{stats['log_density_max'] - stats['log_density_min']:.1f}"
+        if "log_density_max" in stats and "log_density_min" in stats
+        else "-"
+    )
+    return (
+        f"| {label} | {cell('n_states', ',.0f')} | {cell('ess', ',.1f')} | {cell('weight_entropy', '.3f')} | "
+        f"{span} | {cell('log_density_noise', '.2f')} | {cell('refresh_change_tv', '.3f')} |"
+    )
+
+
 def reference_set(env_id: str, n: int, rollout: int, seed: int) -> dict[str, np.ndarray]:
     """The images with known states that goal frames are matched against: ``n`` goal images of
     ``env_id`` uniform over its goal box and ``rollout`` frames of a random-action rollout (where the
@@ -231,6 +250,7 @@ def main(argv: list[str] | None = None) -> None:
         "|---|---|---|---:|---:|",
     ]
     rows = []
+    skew_lines: list[str] = []
     for run_id in args.runs:
         run_dir = os.path.join(args.sweep, "runs", run_id)
         env_id, vae_path, buffer_path, source, partial = run_files(run_dir)
@@ -246,6 +266,7 @@ def main(argv: list[str] | None = None) -> None:
         buffer = load_from_pkl(buffer_path)
         buffer.rng = np.random.default_rng(args.seed)
         label = run_id + (" (partial)" if partial else "")
+        skew_lines.append(skew_line(label, getattr(buffer, "refresh_stats", None)))
         kinds = [(f"exploration goals ({source})", proposed_goals(vae, buffer, source, args.goals))]
         if source != "prior":  # Fig. 12 shows the VAE's own samples, q_phi^G, for every method
             kinds.append(("VAE samples q_phi^G (prior, decoded)", proposed_goals(vae, buffer, "prior", args.goals)))
@@ -267,6 +288,18 @@ def main(argv: list[str] | None = None) -> None:
     if args.check_frames > 0:
         for env_id, reference in references.items():
             lines.append(calibration_row(env_id, reference, args.check_frames, args.seed))
+    if skew_lines:
+        lines += [
+            "",
+            "p_skewed as the run left it (its buffer's last refresh, `refresh_stats`): stored states, the "
+            "effective sample size of the SIR weights q^alpha, their entropy (1 = uniform), the span of log q "
+            "over the estimated states, the estimator's own noise (std of log q between two estimates) and how "
+            "much p_skewed changed from the refresh before (total variation over the re-estimated states).",
+            "",
+            "| run | stored states | ESS | weight entropy | log q span (nats) | log q noise (nats) | change (TV) |",
+            "|---|---:|---:|---:|---:|---:|---:|",
+            *skew_lines,
+        ]
     emit(lines, args)
     if args.out_png:
         import cv2
