@@ -167,15 +167,7 @@ def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
 def read_exported_partials(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
     """Run id -> the exported ``partial.json`` of a run that has not finished (:func:`export_raw`),
     None where there is none."""
-    records: dict[str, dict[str, Any] | None] = {}
-    for spec in sweep.runs():
-        path = os.path.join(exported_run_dir(sweep.out, spec.run_id), PARTIAL_NAME)
-        if os.path.isfile(path):
-            with open(path) as f:
-                records[spec.run_id] = json.load(f)
-        else:
-            records[spec.run_id] = None
-    return records
+    return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id), PARTIAL_NAME) for spec in sweep.runs()}
 
 
 def _final_label(metric: str) -> str:

@@ -139,8 +139,9 @@ def _write_json_atomic(path: str, data: Any) -> None:
     atomic_write(path, lambda tmp: _dump_json(tmp, data))
 
 
-def read_result(run_dir: str) -> dict[str, Any] | None:
-    path = os.path.join(run_dir, RESULT_NAME)
+def read_result(run_dir: str, name: str = RESULT_NAME) -> dict[str, Any] | None:
+    """The run's ``result.json`` (or the JSON file ``name``: :data:`PARTIAL_NAME`), None if it has none."""
+    path = os.path.join(run_dir, name)
     if not os.path.isfile(path):
         return None
     with open(path) as f:
