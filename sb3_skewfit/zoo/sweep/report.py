@@ -42,7 +42,7 @@ def iter_evaluation_rows(
 ) -> Iterator[dict[str, Any]]:
     """One row per (run, evaluation step, metric), finished and partial runs alike (``results``:
     :func:`read_results` of the sweep, read here when not given; ``partials``: the unfinished
-    runs' exported records, :func:`read_exported_partials`, read from the run folders when not given)."""
+    runs' exported records, :func:`read_exported`, read from the run folders when not given)."""
     results = read_results(sweep) if results is None else results
     for spec in sweep.runs():
         run_dir = os.path.join(sweep.out, "runs", spec.run_id)
@@ -159,15 +159,10 @@ def _config_files(folders: list[str]) -> dict[str, str]:
     return files
 
 
-def read_exported(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
-    """Run id -> its exported ``result.json`` (:func:`export_raw`), None where there is none."""
-    return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id)) for spec in sweep.runs()}
-
-
-def read_exported_partials(sweep: Sweep) -> dict[str, dict[str, Any] | None]:
-    """Run id -> the exported ``partial.json`` of a run that has not finished (:func:`export_raw`),
-    None where there is none."""
-    return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id), PARTIAL_NAME) for spec in sweep.runs()}
+def read_exported(sweep: Sweep, name: str = RESULT_NAME) -> dict[str, dict[str, Any] | None]:
+    """Run id -> its exported ``result.json`` (:func:`export_raw`), or with ``name=PARTIAL_NAME`` the
+    ``partial.json`` of a run that has not finished; None where there is none."""
+    return {spec.run_id: read_result(exported_run_dir(sweep.out, spec.run_id), name) for spec in sweep.runs()}
 
 
 def _final_label(metric: str) -> str:
@@ -198,7 +193,7 @@ def report(sweep: Sweep, last_n: int = 2, table: str = "results.md") -> dict[str
     os.makedirs(folder, exist_ok=True)
     export_raw(sweep)
     run_results = read_exported(sweep)
-    partials = {k: None if run_results[k] else v for k, v in read_exported_partials(sweep).items()}
+    partials = {k: None if run_results[k] else v for k, v in read_exported(sweep, PARTIAL_NAME).items()}
     rows = list(iter_evaluation_rows(sweep, run_results, partials))
     stem = os.path.splitext(table)[0]
     prefix = "" if stem == "results" else f"{stem}_"
