@@ -29,6 +29,7 @@
       - 300
       optimizer_kwargs:
         fused: true
+      use_sde: false
   - - replay_buffer_class
     - !!python/name:sb3_skewfit.buffers.latent_replay_buffer.LatentSkewFitReplayBuffer ''
   - - replay_buffer_kwargs
