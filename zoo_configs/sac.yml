@@ -356,7 +356,10 @@ SkewFit/AntGoal-v0: &ant
   monitor_kwargs: "dict(info_keywords=('is_success', 'xy_distance'))"
   replay_buffer_class: SkewFitReplayBuffer
   # Table 4: alpha = -2.5, N = 10; C.3: 20/30/50 relabelling with p_skewed goals.
-  replay_buffer_kwargs: &ant_buffer {alpha: -2.5, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
+  # max_weight_ratio: 10 is not in the paper (as the state Pusher's and Pickup's): over the buffer of a
+  # 22K-step run, untruncated p_skewed holds 100% of its mass on one state, truncated at 10 its ESS is
+  # 11% of the buffer (docs/results/ant.md, docs/deviations.md).
+  replay_buffer_kwargs: &ant_buffer {alpha: -2.5, max_weight_ratio: 10, rollout_goal_fraction: 0.2, future_goal_fraction: 0.3, skewed_goal_fraction: 0.5, prior_goal_fraction: 0.0, n_importance_samples: 10}
   vec_env_wrapper:
     - sb3_skewfit.vec_env.ExplorationGoalVecEnv:
         source: skewed             # Table 4 "Sample Goals From p_skewed"

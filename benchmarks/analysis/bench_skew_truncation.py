@@ -1,6 +1,7 @@
 """p_skewed over the buffer a finished Skew-Fit run saved, with and without truncated weights.
 
-Reads the final ``replay_buffer.pkl`` of sweep runs (the log q of every stored state is kept by
+Reads the final ``replay_buffer.pkl`` of sweep runs, or of ``sb3_skewfit train`` experiment folders
+(``<log folder>/<algo>/<ENV>_<N>``, trained with ``--save-replay-buffer``; the log q of every stored state is kept by
 :class:`~sb3_skewfit.buffers.SkewFitReplayBuffer`; states added after the last refresh have none
 and are left out) and rebuilds p_skewed (Eq. 3) for each alpha and ``max_weight_ratio`` asked. For
 each it reports
@@ -13,7 +14,7 @@ each it reports
 - the spread of log q over the states (min, 1st percentile, median, max), which shows the outliers
   that a p_skewed with ESS ~1 is made of.
 
-Usage: python benchmarks/analysis/bench_skew_truncation.py --runs logs/sweeps/state_references/runs/RUN_ID ...
+Usage: python benchmarks/analysis/bench_skew_truncation.py --runs logs/sweeps/state_references/runs/RUN_ID logs/sac/ENV_1 ...
 [--alphas -1 -2] [--ratios none 100 30 10]
 """
 
@@ -21,7 +22,9 @@ from __future__ import annotations
 
 import argparse
 import functools
+import glob
 import os
+import re
 import sys
 
 import numpy as np
@@ -36,10 +39,18 @@ def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float, str]:
 
     from sb3_skewfit.zoo.sweep.runs import experiment_folders, read_result
 
-    result = read_result(run_dir)
-    if result is None:
-        raise SystemExit(f"{run_dir} has no result.json: finish the run first (sb3_skewfit sweep SWEEP.yml)")
-    path = os.path.join(experiment_folders(run_dir, result["spec"]["algo"])[-1], "replay_buffer.pkl")
+    path = os.path.join(run_dir, "replay_buffer.pkl")
+    if os.path.isfile(path):  # an experiment folder of `sb3_skewfit train`
+        env_id = experiment_env_id(run_dir)
+    else:
+        result = read_result(run_dir)
+        if result is None:
+            raise SystemExit(
+                f"{run_dir} has no result.json nor replay_buffer.pkl: finish the run first (sb3_skewfit sweep SWEEP.yml), "
+                "or train with --save-replay-buffer"
+            )
+        path = os.path.join(experiment_folders(run_dir, result["spec"]["algo"])[-1], "replay_buffer.pkl")
+        env_id = result["spec"]["env"]
     buffer = load_from_pkl(path)
     if not hasattr(buffer, "log_density"):
         raise SystemExit(f"{path} holds a {type(buffer).__name__}, not a SkewFitReplayBuffer: pick a Skew-Fit run")
@@ -47,7 +58,17 @@ def load_states(run_dir: str) -> tuple[np.ndarray, np.ndarray, float, str]:
     log_q = buffer.log_density[b_idx, e_idx]
     known = np.isfinite(log_q)
     goals = buffer.next_observations["achieved_goal"][b_idx[known], e_idx[known]]
-    return goals.astype(np.float64), log_q[known].astype(np.float64), float(buffer.alpha), result["spec"]["env"]
+    return goals.astype(np.float64), log_q[known].astype(np.float64), float(buffer.alpha), env_id
+
+
+def experiment_env_id(folder: str) -> str:
+    """The env id of an rl_zoo3 experiment folder, from its ``<ENV>/args.yml`` (read as text: python-tagged YAML)."""
+    for args_path in glob.glob(os.path.join(folder, "*", "args.yml")):
+        with open(args_path) as f:
+            match = re.search(r"^\s*- - env\n\s+- (.+)$", f.read(), re.MULTILINE)
+        if match:
+            return match.group(1).strip().strip("'\"")
+    raise SystemExit(f"{folder}: no <ENV>/args.yml naming the env (an rl_zoo3 experiment folder has one)")
 
 
 @functools.cache
@@ -80,7 +101,12 @@ def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | N
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", nargs="+", required=True, help="sweep run folders (logs/sweeps/NAME/runs/RUN_ID)")
+    parser.add_argument(
+        "--runs",
+        nargs="+",
+        required=True,
+        help="sweep run folders (logs/sweeps/NAME/runs/RUN_ID) or experiment folders (logs/sac/ENV_1)",
+    )
     parser.add_argument("--alphas", nargs="*", type=float, default=[], help="alphas besides the run's own")
     parser.add_argument(
         "--ratios", nargs="+", default=["none", "100", "30", "10"], help="max_weight_ratio values ('none': no truncation)"
