@@ -43,7 +43,6 @@ from sb3_skewfit.skew import (
     check_alpha,
     effective_sample_size,
     skew_weights,
-    truncate_weights,
 )
 from sb3_skewfit.vae import LOG_PROB_ESTIMATORS, MlpVAE
 
@@ -251,7 +250,7 @@ def run_oracle(config: OracleConfig) -> dict:
         log_density = (
             vae.log_prob(buffer, n_samples=config.n_importance_samples, estimator=config.estimator).numpy().astype(np.float64)
         )
-        weights = truncate_weights(skew_weights(log_density, config.alpha), config.max_weight_ratio)
+        weights = skew_weights(log_density, config.alpha, config.max_weight_ratio)
         sampler = SIRSampler(np.arange(len(buffer)), None if config.alpha == 0 else weights)
         t2 = time.perf_counter()
 

@@ -72,14 +72,19 @@ def count_unusable(log_density: np.ndarray) -> int:
     return int(np.count_nonzero(np.isnan(log_q) | (log_q == np.inf)))
 
 
-def skew_weights(log_density: np.ndarray, alpha: float) -> np.ndarray:
+def skew_weights(log_density: np.ndarray, alpha: float, max_weight_ratio: float | None = None) -> np.ndarray:
     """Normalised skew weights w_i = q_i^alpha / sum_j q_j^alpha (Eq. 3); alpha = 0 gives uniform.
 
     :param log_density: (N,) log q(s_i)
     :param alpha: skew exponent, <= 0
+    :param max_weight_ratio: truncate them as :func:`truncate_weights` does, computed on the log
+        weights (exact where the weights of rare-state-dominated p_skewed underflow to 0); None: Eq. 3
     :return: (N,) float64 weights, finite, summing to 1
     """
-    w = np.exp(skew_log_weights(log_density, alpha))
+    log_w = skew_log_weights(log_density, alpha)
+    if max_weight_ratio is not None:
+        log_w = _truncate_log_weights(log_w, max_weight_ratio)
+    w = np.exp(log_w)
     return w / w.sum()
 
 
@@ -89,6 +94,9 @@ def truncate_weights(weights: np.ndarray, max_weight_ratio: float | None) -> np.
     Truncated importance weights (Ionides, 2008): w_i <- min(w_i, c) / sum_j min(w_j, c), with
     the threshold c chosen so that the largest weight AFTER renormalising is max_weight_ratio / N.
     Weights already below that bound are returned unchanged; max_weight_ratio = 1 gives uniform.
+    Where fewer than N / max_weight_ratio weights are non-zero no c reaches the bound, and the
+    result is uniform over them (the nearest to it). From log densities, ``skew_weights(log_q,
+    alpha, max_weight_ratio)`` truncates before any weight underflows.
 
     :param weights: (N,) normalised skew weights
     :param max_weight_ratio: largest allowed N * w_i, >= 1; None returns ``weights`` itself
@@ -96,19 +104,34 @@ def truncate_weights(weights: np.ndarray, max_weight_ratio: float | None) -> np.
     if max_weight_ratio is None:
         return weights
     w = np.asarray(weights, dtype=np.float64)
-    n, r = w.size, float(max_weight_ratio)
-    if w.max() * n <= r * (1 + 1e-12):
+    if w.max() * w.size <= float(max_weight_ratio) * (1 + 1e-12):
         return w
+    with np.errstate(divide="ignore"):
+        log_w = _truncate_log_weights(np.log(w / w.sum()), max_weight_ratio)
+    capped = np.exp(log_w)
+    return capped / capped.sum()
+
+
+def _truncate_log_weights(log_w: np.ndarray, max_weight_ratio: float) -> np.ndarray:
+    """:func:`truncate_weights` on normalised log weights (-inf: weight 0); normalised log weights."""
+    n, r = log_w.size, float(max_weight_ratio)
+    if log_w.max() + math.log(n) <= math.log(r) + 1e-12:
+        return log_w
     # With the k largest weights capped at c: c / (k c + tail_k) = r / n, i.e.
     # c = r tail_k / (n - r k); the right k is the first whose next weight is already <= c.
-    desc = np.sort(w)[::-1]
-    tail = np.cumsum(desc[::-1])[::-1][1:]  # tail[k - 1] = sum of desc[k:], summed small to large
+    desc = np.sort(log_w)[::-1]
+    log_tail = np.logaddexp.accumulate(desc[::-1])[::-1][1:]  # log_tail[k - 1] = log sum of desc[k:]
     k = np.arange(1, n)
+    room = n - r * k
     with np.errstate(divide="ignore", invalid="ignore"):
-        c = np.where(n - r * k > 0, r * tail / (n - r * k), np.inf)
-    first = int(np.argmax(desc[1:] <= c * (1 + 1e-9)))
-    capped = np.minimum(w, c[first])
-    return capped / capped.sum()
+        log_c = np.where(room > 0, math.log(r) + log_tail - np.log(np.where(room > 0, room, 1.0)), np.inf)
+    fits = (desc[1:] <= log_c + 1e-9) & np.isfinite(log_c)
+    if not fits.any():  # fewer than n / r non-zero weights: uniform over them
+        keep = np.isfinite(log_w)
+        return np.where(keep, -math.log(int(keep.sum())), -np.inf)
+    capped = np.minimum(log_w, log_c[int(np.argmax(fits))])
+    top = capped.max()
+    return capped - (top + math.log(np.exp(capped - top).sum()))
 
 
 def total_variation(p: np.ndarray, q: np.ndarray) -> float:
@@ -237,8 +260,8 @@ def skewed_tv(
     both = np.isfinite(a) & np.isfinite(b)
     if both.sum() < 2:
         return {}
-    first = truncate_weights(skew_weights(a[both], alpha), max_weight_ratio)
-    second = truncate_weights(skew_weights(b[both], alpha), max_weight_ratio)
+    first = skew_weights(a[both], alpha, max_weight_ratio)
+    second = skew_weights(b[both], alpha, max_weight_ratio)
     return {
         f"{name}_tv": total_variation(first, second),
         f"{name}_ess_fraction": effective_sample_size(first) / first.size,

@@ -42,6 +42,8 @@ TINY = {
     "perf/bench_refresh_staleness.py": "--sweep {sweep} --runs sac_SkewFit-FourRooms-v0_default_default_seed0 --age 0 "
     "--candidates 50 --fewer-samples 1 --out {tmp}/staleness.md",
     "perf/bench_diagnostics_cost.py": "--frames 600 --repeats 1",
+    "perf/bench_refresh_ant.py": "--sizes 600 1200 --candidates 300 --train-batches 2 --sac-updates 1 --env-steps 5 "
+    "--runs 20000 --bins 4",
     "perf/bench_encode_chunk.py": "--frames 300 --chunk-sizes 64 256 --threads 1 --repeats 1 --out {tmp}/encode.md",
     "perf/bench_scenes.py": "--ids SkewFit/VisualDoor-v0 --steps 50 --repeats 1 --subproc-envs 0",
     "perf/bench_visual_timed_run.py": "--device cpu --tiny -n 200 --eval-freq 100 --eval-episodes 1 "
@@ -251,3 +253,27 @@ def test_refresh_staleness_summary_divides_by_each_runs_noise(tmp_path, monkeypa
         stale == "| SkewFit-FourRooms-v0 | 50 | stale (every state) | 2 | 3 | 0.0300-0.0700 | 1.5-5.0 | 3.3 "
         "| 0.0300-0.0500 | 2.0-5.0 | 3.3 | -0.050 (-0.200, +0.100) |"
     )
+
+
+def test_skew_truncation_reads_an_experiment_folder_as_its_sweep_run(tiny_four_rooms_sweep, tmp_path):
+    """``bench_skew_truncation.py --runs`` takes the experiment folder of a run (``sb3_skewfit train
+    --save-replay-buffer``) as well as a sweep run folder: the same buffer, the same rows."""
+    run = next((tiny_four_rooms_sweep / "runs").iterdir())
+    experiment = next((run / "logs" / "sac").glob("SkewFit-FourRooms-v0_*"))
+    rows = []
+    for folder in (run, experiment):
+        out = tmp_path / f"{folder.name}.md"
+        script = BENCHMARKS / "analysis" / "bench_skew_truncation.py"
+        result = subprocess.run(
+            [sys.executable, str(script), "--runs", str(folder), "--ratios", "none", "10", "--out", str(out)],
+            cwd=BENCHMARKS.parent,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            env=ENV,
+        )
+        assert result.returncode == 0, result.stderr[-2000:]
+        table = [line.split("|")[2:] for line in out.read_text().splitlines() if line.startswith(f"| {folder.name} |")]
+        assert len(table) == 2  # the run's alpha, untruncated and at 10
+        rows.append(table)
+    assert rows[0] == rows[1]

@@ -90,6 +90,30 @@ def test_truncate_weights():
     assert all(r["max_weight_ratio_observed"] <= 3.0 + 1e-9 for r in run["iterations"])
 
 
+def test_truncated_skew_weights_are_exact_where_the_weights_underflow():
+    """``skew_weights(log_q, alpha, r)`` truncates the log weights: a p_skewed whose weights span
+    more than float64's range (a barely trained VAE: log q from -7600 to 0) is capped exactly, where
+    truncating the underflowed weights would divide 0 by 0."""
+    from sb3_skewfit.skew import skew_weights
+
+    log_q = -400.0 * np.arange(20)  # each state e^400 times rarer than the one before
+    w = skew_weights(log_q, -1.0, 4.0)  # at most 4 / 20 of the mass on one state
+    # k = n / r - 1 = 4 rarest states capped at the 5th's weight: five at 0.2, the rest e^-400 and below.
+    np.testing.assert_allclose(w[-5:], 0.2)
+    assert w.sum() == pytest.approx(1.0) and w[:-5].max() < 1e-150
+    assert np.all(np.diff(w) >= 0)  # the order of the skew is kept
+    # Where the weights do not underflow, the same as truncating the weights.
+    rng = np.random.default_rng(1)
+    moderate = rng.normal(0.0, 3.0, 3000)
+    for ratio in (1.0, 2.0, 10.0, 100.0):
+        np.testing.assert_allclose(
+            skew_weights(moderate, -1.0, ratio), truncate_weights(skew_weights(moderate, -1.0), ratio), rtol=1e-9, atol=1e-300
+        )
+    # Weights that are 0 (no estimate): fewer than n / r non-zero ones cannot reach the cap, so uniform over them.
+    np.testing.assert_allclose(truncate_weights(np.array([0.9, 0.1, 0.0, 0.0, 0.0, 0.0]), 2.0), [0.5, 0.5, 0, 0, 0, 0])
+    np.testing.assert_allclose(skew_weights(np.array([-5.0, -1.0, np.nan, np.nan]), -1.0, 1.0), [0.5, 0.5, 0, 0])
+
+
 def test_cli_writes_json_and_png(tmp_path):
     out, png = tmp_path / "out.json", tmp_path / "out.png"
     main(

@@ -85,9 +85,9 @@ def env_goal_std(env_id: str, n: int = 1000) -> np.ndarray:
 
 
 def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | None, seed: int) -> dict[str, object]:
-    from sb3_skewfit.skew import effective_sample_size, skew_weights, truncate_weights
+    from sb3_skewfit.skew import effective_sample_size, skew_weights
 
-    w = truncate_weights(skew_weights(log_q, alpha), ratio)
+    w = skew_weights(log_q, alpha, ratio)
     w = w / w.sum()
     drawn = goals[np.random.default_rng(seed).choice(len(w), size=5000, p=w)]
     std = drawn.std(axis=0)

@@ -164,6 +164,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--sizes", type=int, nargs="+", default=[10_000, 100_000, 500_000, 1_000_000], help="stored positions")
     parser.add_argument("--candidates", type=int, default=10_000, help="M (density_candidates)")
+    parser.add_argument("--train-batches", type=int, default=1000, help="VAE batches of 64 on each buffer")
     parser.add_argument("--bins", type=int, default=20, help="position bins per axis over the +-5 m box")
     parser.add_argument("--sac-updates", type=int, default=50, help="timed SAC updates per size")
     parser.add_argument("--env-steps", type=int, default=2000, help="timed env steps")
@@ -183,10 +184,12 @@ def main(argv: list[str] | None = None) -> None:
     points = positions(max(sizes))
     vae = build_density_model(buffer.density_space, cb.get("model_class"), **cb.get("vae_kwargs", {}))
     fill(buffer, points[: min(sizes)])
-    vae_first_s = train_vae(vae, buffer, 1000, skewed=False)
+    # One VAE training of C.5 schedule 3: 1000 uniform batches until 40K steps, 200 half-skewed after
+    # (each timed over --train-batches batches and scaled).
+    vae_first_s = train_vae(vae, buffer, args.train_batches, skewed=False) / args.train_batches * 1000
     buffer.refresh(vae, skew=False)
     buffer.refresh(vae)  # p_skewed, so that the skew-phase VAE batches and SAC's goals draw from it
-    vae_skew_s = train_vae(vae, buffer, 200, skewed=True)
+    vae_skew_s = train_vae(vae, buffer, args.train_batches, skewed=True) / args.train_batches * 200
     env_s = env_step_seconds(model, args.env_steps)
 
     lines = [
@@ -195,7 +198,8 @@ def main(argv: list[str] | None = None) -> None:
         f"`{command_line(argv)}`; {machine()}; {args.threads} torch thread(s). The entry of zoo_configs/sac.yml: "
         f"alpha = {buffer.options.alpha:g}, N = {buffer.options.n_importance_samples}, VAE {cb.get('vae_kwargs')}, "
         f"SAC batch {entry['batch_size']}, {entry['policy_kwargs']}. Synthetic exploring positions (the script's "
-        "docstring); the VAE trained 1000 batches of 64 on each buffer before its refreshes. TV: total variation of the goal "
+        f"docstring); the VAE trained {args.train_batches} batches of 64 on each buffer before its refreshes. "
+        "TV: total variation of the goal "
         f"histogram (200K SIR draws, {args.bins} x {args.bins} cells over +-5 m) to the first full refresh's; "
         "'full (again)': a second full refresh of the same VAE (the estimator's noise). M: "
         f"`density_candidates={args.candidates}, density_neighbors=1, density_candidate_skew=0.5`.",
@@ -206,7 +210,7 @@ def main(argv: list[str] | None = None) -> None:
     full_s, cand_s, sac_ms = [], [], []
     for size in sizes:
         fill(buffer, points[:size])
-        train_vae(vae, buffer, 1000, skewed=False)  # the VAE follows the buffer, as the schedule's trainings do
+        train_vae(vae, buffer, args.train_batches, skewed=False)  # the VAE follows the buffer, as the schedule's do
         reference = None
         rows = [("full", None), ("full (again)", None), (f"M = {args.candidates}", args.candidates)]
         for label, m in rows:

@@ -134,10 +134,10 @@ def skewed_distribution(buffer, next_index: np.ndarray, cells: np.ndarray, n_cel
     """The exact distribution SIR draws goals from after the last refresh, had its skew been ``alpha``:
     q^alpha over the slots the refresh estimated (all, or its M candidates), from their log q, binned
     by the true state; and its ESS as a fraction of those slots."""
-    from sb3_skewfit.skew import effective_sample_size, skew_weights, truncate_weights
+    from sb3_skewfit.skew import effective_sample_size, skew_weights
 
     b, log_q = table_log_density(buffer)
-    w = truncate_weights(skew_weights(log_q, alpha), buffer.options.max_weight_ratio)
+    w = skew_weights(log_q, alpha, buffer.options.max_weight_ratio)
     return np.bincount(cells[next_index[b]], weights=w, minlength=n_cells), effective_sample_size(w) / w.size
 
 

@@ -114,9 +114,9 @@ def true_cells(buffer, env_id: str, states: np.ndarray, references: dict, args) 
 def distribution(log_q: np.ndarray, alpha: float, cells: np.ndarray, n_cells: int, max_ratio: float | None):
     """True-state histogram of p_skewed (q^alpha over the given states, truncated as the buffer
     does) and its ESS as a fraction of those states."""
-    from sb3_skewfit.skew import effective_sample_size, skew_weights, truncate_weights
+    from sb3_skewfit.skew import effective_sample_size, skew_weights
 
-    w = truncate_weights(skew_weights(log_q, alpha), max_ratio)
+    w = skew_weights(log_q, alpha, max_ratio)
     hist = np.bincount(cells, weights=w, minlength=n_cells)
     return hist / hist.sum(), effective_sample_size(w) / w.size
 

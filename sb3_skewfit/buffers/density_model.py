@@ -7,7 +7,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch as th
 
-from sb3_skewfit.skew import skew_weights, truncate_weights
+from sb3_skewfit.skew import skew_weights
 
 
 class DensityModel(Protocol):
@@ -83,5 +83,5 @@ def draw_density_candidates(
         return np.arange(n)
     if skew == 0.0 or not np.isfinite(previous_log_q).any():
         return np.sort(rng.choice(n, size=m, replace=False))
-    p = (1.0 - skew) / n + skew * truncate_weights(skew_weights(previous_log_q, alpha), max_weight_ratio)
+    p = (1.0 - skew) / n + skew * skew_weights(previous_log_q, alpha, max_weight_ratio)
     return np.sort(rng.choice(n, size=m, replace=False, p=p / p.sum()))

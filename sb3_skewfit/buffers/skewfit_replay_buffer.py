@@ -49,7 +49,6 @@ from sb3_skewfit.skew import (
     effective_sample_size,
     skew_weights,
     skewed_tv,
-    truncate_weights,
     weight_entropy,
 )
 
@@ -278,7 +277,7 @@ class SkewFitReplayBuffer(CompactHerReplayBuffer):
                 table_log_q = log_q
                 if self.options.density_neighbors is not None and table.size < valid.size:
                     table, table_log_q = self._impute_log_density(b_idx, e_idx, table, log_q)
-                w = truncate_weights(skew_weights(table_log_q, self.options.alpha), self.options.max_weight_ratio)
+                w = skew_weights(table_log_q, self.options.alpha, self.options.max_weight_ratio)
                 self._sir = SIRSampler(valid[table], w)
                 # ESS over the table's slots, as a fraction: the estimate of the buffer's fraction.
                 stats["ess_fraction"] = effective_sample_size(w) / table.size
