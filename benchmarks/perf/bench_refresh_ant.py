@@ -41,8 +41,9 @@ from typing import Any
 import numpy as np
 import torch as th
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # benchmarks/: _report, _timing
 from _report import add_output_args, command_line, emit, machine
+from _timing import seconds_per_call
 
 ENV_ID = "SkewFit/AntGoal-v0"
 EP_LEN = 300
@@ -135,15 +136,6 @@ def goal_histogram(buffer, points: np.ndarray, bins: int, n: int = 200_000) -> n
     return np.bincount(cells[:, 0] * bins + cells[:, 1], minlength=bins * bins) / n
 
 
-def seconds_of(fn, calls: int) -> float:
-    """Seconds per call of ``fn`` over ``calls`` calls (after one untimed call)."""
-    fn()
-    start = time.perf_counter()
-    for _ in range(calls):
-        fn()
-    return (time.perf_counter() - start) / calls
-
-
 def env_step_seconds(model, steps: int) -> float:
     """Seconds per env step with the policy's (stochastic) action, as a training step takes one."""
     env = model.get_env()
@@ -225,16 +217,14 @@ def main(argv: list[str] | None = None) -> None:
             seconds = time.perf_counter() - start
             hist = goal_histogram(buffer, points, args.bins)
             reference = hist if reference is None else reference
-            if label == "full":
-                full_s.append(seconds)
-            elif m:
-                cand_s.append(seconds)
             update = ""
             if label == "full":  # SAC's update draws its goals from this p_skewed
-                sac_ms.append(
-                    1e3 * seconds_of(lambda: model.train(gradient_steps=1, batch_size=entry["batch_size"]), args.sac_updates)
-                )
+                full_s.append(seconds)
+                train = lambda: model.train(gradient_steps=1, batch_size=entry["batch_size"])  # noqa: E731
+                sac_ms.append(1e3 * seconds_per_call(train, args.sac_updates, warmup=1))
                 update = f"{sac_ms[-1]:.1f}"
+            elif m:
+                cand_s.append(seconds)
             lines.append(
                 f"| {size:,} | {label} | {seconds:.2f} | {0.5 * np.abs(hist - reference).sum():.4f} | "
                 f"{stats['ess_fraction']:.3f} | {stats['log_density_min']:.1f} / {stats['log_density_mean']:.1f} / "
