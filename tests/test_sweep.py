@@ -81,6 +81,27 @@ def test_overrides_flag_selects_points_of_a_sweep(tmp_path):
     assert "no override named 'alpha-2' (this sweep has ['alpha-0.5', 'alpha-1', 'alpha0'])" in result.stderr
 
 
+def test_a_listing_piped_into_a_reader_that_left_exits_quietly(tmp_path):
+    """``sb3_skewfit sweep FILE --dry-run | head``: the reader closes the pipe, and the listing stops
+    as a shell tool's does (exit 128 + SIGPIPE, nothing on stderr), not with an error line."""
+    path = tiny_sweep(tmp_path, seeds=[0, 1, 2])
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # the reader is gone before the first line: deterministic, no race with the pipe's buffer
+    env = dict(os.environ, PYTHONWARNINGS="ignore")
+    env.pop("SB3_SKEWFIT_DEBUG", None)
+    result = subprocess.run(
+        [*CLI, "sweep", str(path), "--dry-run"],
+        cwd=tmp_path,
+        stdout=write_end,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        timeout=120,
+    )
+    os.close(write_end)
+    assert result.returncode == 128 + signal.SIGPIPE and result.stderr == "", result.stderr
+
+
 @pytest.mark.parametrize(
     "change, message",
     [

@@ -75,7 +75,8 @@ sb3_skewfit flags:
 The save at the end (also after SIGTERM or Ctrl-C) is a set as the checkpoints are. Exit status: 0
 done, 2 a usage error (one line; SB3_SKEWFIT_DEBUG=1 shows the traceback), 1 a write that failed for
 lack of room (one line: the file and the last complete save, which is intact), 143 after SIGTERM and
-130 after Ctrl-C, once saved (one line says where).
+130 after Ctrl-C, once saved (one line says where); 141 when the reader of stdout went away (a
+listing piped into ``head``: quietly).
 """
 
 
@@ -380,7 +381,7 @@ def main(argv: list[str] | None = None) -> None:
     """Run one command. Exit status: 0 done; 2 a usage error (one line on stderr, the traceback with
     ``SB3_SKEWFIT_DEBUG=1``); 1 a write that failed for lack of room (one line: the file, and the
     last complete save, which is intact); 128 + the signal after SIGTERM (143) or Ctrl-C (130),
-    once the run has saved."""
+    once the run has saved; 141 (128 + SIGPIPE) when the reader of stdout went away."""
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(f"usage: sb3_skewfit {{{','.join(COMMANDS)}}} ... | --version\n\n{plain_text(__doc__)}")
@@ -406,6 +407,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"sb3_skewfit {command}: {stopped_line(run, signum)}", file=sys.stderr)
         sys.exit(128 + signum)
     except Exception as e:
+        if isinstance(e, BrokenPipeError) and _stdout_closed():
+            _exit_stdout_closed(command)
         if os.environ.get("SB3_SKEWFIT_DEBUG"):
             raise
         line, status = _error_line(e, _run if command == "train" else None)
@@ -413,6 +416,36 @@ def main(argv: list[str] | None = None) -> None:
             raise
         print(f"sb3_skewfit {command}: error: {line}", file=sys.stderr)
         sys.exit(status)
+
+
+def _stdout_closed() -> bool:
+    """Whether the reader of stdout went away (``sb3_skewfit sweep ... --dry-run | head``)."""
+    import select
+
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return True
+    try:  # the data of the failed write is gone, so flush() may pass: ask the pipe itself
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(events & (select.POLLERR | select.POLLHUP) for _, events in poll.poll(0))
+    except (AttributeError, OSError, ValueError):  # no poll() (Windows), or no file descriptor
+        return False
+
+
+def _exit_stdout_closed(command: str) -> None:
+    """Exit 128 + SIGPIPE, as a shell tool does when its reader closes the pipe: quietly, except a
+    training, which says on stderr which of its saves is complete."""
+    import signal
+
+    # Point stdout at /dev/null so that the interpreter's own flush at exit does not fail again.
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    if command == "train":
+        from sb3_skewfit.zoo.exp_manager import stopped_line
+
+        print(f"sb3_skewfit train: {stopped_line(_run, signal.SIGPIPE)}", file=sys.stderr)
+    sys.exit(128 + signal.SIGPIPE)
 
 
 def _error_line(e: Exception, run: Any) -> tuple[str | None, int]:
