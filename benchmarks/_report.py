@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import shlex
 import sys
 
 
@@ -17,7 +18,7 @@ def add_output_args(parser: argparse.ArgumentParser) -> None:
 def command_line(argv: list[str] | None) -> str:
     """The command that reproduces this run, e.g. ``python benchmarks/perf/bench_x.py --steps 10``."""
     script = os.path.relpath(sys.argv[0]) if sys.argv and sys.argv[0] else "benchmarks/<kind>/<script>.py"
-    return " ".join(["python", script, *(sys.argv[1:] if argv is None else argv)])
+    return shlex.join(["python", script, *(sys.argv[1:] if argv is None else argv)])
 
 
 def emit(lines: list[str], args: argparse.Namespace) -> str:

@@ -51,6 +51,7 @@ TINY = {
     "analysis/bench_estimator_noise.py": "--runs {run} --states 200",
     "analysis/bench_skew_truncation.py": "--runs {run} --alphas -2 --ratios none 10",
     "analysis/four_rooms_goal_grid.py": "{sweep} --seed 0 --output {tmp}/grid.png",
+    "analysis/ant_visited_positions.py": "--runs {run} --labels tiny --output {tmp}/visited.png --counts {tmp}/v.npz",
     "paper/bench_goal_proposals.py": "--calibrate SkewFit/VisualDoor-v0 --reference 30 --reference-rollout 30 "
     "--check-frames 30",
 }
@@ -102,7 +103,7 @@ def package_imports(path: Path) -> list[tuple[str, str | None, int]]:
 
 
 def test_there_are_benchmarks():
-    assert len(SCRIPTS) >= 20 and all(p.name.startswith(("bench_", "four_rooms_")) for p in SCRIPTS)
+    assert len(SCRIPTS) >= 20 and all(p.name.startswith(("bench_", "four_rooms_", "ant_")) for p in SCRIPTS)
     assert all(p.parent.name in KINDS for p in SCRIPTS), IDS
     # Every perf/ and analysis/ script runs in a tiny form, or is slow, and the lists name scripts that exist.
     for script in IDS:
