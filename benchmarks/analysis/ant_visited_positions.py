@@ -68,7 +68,7 @@ def summary(positions: np.ndarray) -> dict[str, float]:
     """The table's numbers for one run's stored positions."""
     distance = np.linalg.norm(positions, axis=1)
     inside = np.all(np.abs(positions) <= GOAL_BOX, axis=1)
-    n_cells = int(round(2 * GOAL_BOX / CELL))
+    n_cells = round(2 * GOAL_BOX / CELL)
     cells = np.floor((positions[inside] + GOAL_BOX) / CELL).astype(int).clip(0, n_cells - 1)
     visited = len({(int(i), int(j)) for i, j in cells})
     return {
