@@ -441,11 +441,13 @@ def _exit_stdout_closed(command: str) -> None:
 
     # Point stdout at /dev/null so that the interpreter's own flush at exit does not fail again.
     os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    sigpipe = getattr(signal, "SIGPIPE", None)  # none on Windows: exit 1 there
     if command == "train":
         from sb3_skewfit.zoo.exp_manager import stopped_line
 
-        print(f"sb3_skewfit train: {stopped_line(_run, signal.SIGPIPE)}", file=sys.stderr)
-    sys.exit(128 + signal.SIGPIPE)
+        where = stopped_line(_run, sigpipe) if sigpipe is not None else "stdout closed"
+        print(f"sb3_skewfit train: {where}", file=sys.stderr)
+    sys.exit(1 if sigpipe is None else 128 + sigpipe)
 
 
 def _error_line(e: Exception, run: Any) -> tuple[str | None, int]:
