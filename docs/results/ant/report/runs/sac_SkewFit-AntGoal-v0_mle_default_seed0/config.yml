@@ -42,7 +42,6 @@
     - net_arch:
       - 400
       - 300
-      use_sde: false
   - - replay_buffer_class
     - !!python/name:sb3_skewfit.buffers.skewfit_replay_buffer.SkewFitReplayBuffer ''
   - - replay_buffer_kwargs
