@@ -76,7 +76,7 @@ The save at the end (also after SIGTERM or Ctrl-C) is a set as the checkpoints a
 done, 2 a usage error (one line; SB3_SKEWFIT_DEBUG=1 shows the traceback), 1 a write that failed for
 lack of room (one line: the file and the last complete save, which is intact), 143 after SIGTERM and
 130 after Ctrl-C, once saved (one line says where); 141 when the reader of stdout went away (a
-listing piped into ``head``: quietly).
+listing piped into head: quietly).
 """
 
 
