@@ -24,7 +24,6 @@ Usage: python benchmarks/analysis/ant_visited_positions.py --runs RUN_DIR ... [-
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 import sys
 
@@ -39,16 +38,17 @@ FINE = 0.1  # histogram cells of the picture and of --counts
 
 
 def buffer_path(run_dir: str, step: int | None) -> str:
-    """The buffer file of a sweep run folder or an experiment folder (its newest experiment for a sweep run)."""
+    """The buffer file of an experiment folder, or of a sweep run folder's newest experiment that has one."""
+    from sb3_skewfit.zoo.sweep.runs import experiment_folders
+
     name = "replay_buffer.pkl" if step is None else f"rl_model_replay_buffer_{step}_steps.pkl"
-    if os.path.isfile(os.path.join(run_dir, name)) or glob.glob(os.path.join(run_dir, "rl_model_replay_buffer_*")):
-        folders = [run_dir]
-    else:  # a sweep run folder: logs/<algo>/<ENV>_<N>, newest last
-        folders = sorted(glob.glob(os.path.join(run_dir, "logs", "*", "*_[0-9]*")), key=lambda p: int(p.rsplit("_", 1)[1]))
+    logs = os.path.join(run_dir, "logs")
+    algos = sorted(os.listdir(logs)) if os.path.isdir(logs) else []
+    folders = [run_dir, *(f for algo in algos for f in experiment_folders(run_dir, algo))]
     for folder in reversed(folders):
         if os.path.isfile(os.path.join(folder, name)):
             return os.path.join(folder, name)
-    what = "a final replay_buffer.pkl" if step is None else f"a checkpoint buffer {name}"
+    what = "final replay_buffer.pkl" if step is None else f"checkpoint buffer {name}"
     raise SystemExit(f"{run_dir} has no {what}: pick a run trained with --save-replay-buffer (the sweeps save one)")
 
 
@@ -57,7 +57,7 @@ def stored_positions(path: str) -> np.ndarray:
     from stable_baselines3.common.save_util import load_from_pkl
 
     buffer = load_from_pkl(path)
-    achieved = getattr(buffer, "next_observations", {}).get("achieved_goal") if hasattr(buffer, "pos") else None
+    achieved = getattr(buffer, "next_observations", {}).get("achieved_goal")
     if achieved is None or achieved.shape[-1] != 2:
         raise SystemExit(f"{path} holds no 2D achieved goals: pick a run of SkewFit/AntGoal-v0")
     upper = buffer.buffer_size if buffer.full else buffer.pos
@@ -70,14 +70,12 @@ def summary(positions: np.ndarray) -> dict[str, float]:
     inside = np.all(np.abs(positions) <= GOAL_BOX, axis=1)
     n_cells = round(2 * GOAL_BOX / CELL)
     cells = np.floor((positions[inside] + GOAL_BOX) / CELL).astype(int).clip(0, n_cells - 1)
-    visited = len({(int(i), int(j)) for i, j in cells})
     return {
-        "positions": float(len(positions)),
         "median": float(np.median(distance)),
         "p90": float(np.percentile(distance, 90)),
         "max": float(distance.max()),
         "outside": float(1.0 - inside.mean()),
-        "cells": visited / n_cells**2,
+        "cells": np.unique(cells[:, 0] * n_cells + cells[:, 1]).size / n_cells**2,
     }
 
 
@@ -105,7 +103,7 @@ def main(argv: list[str] | None = None) -> None:
     for label, path, pos in zip(labels, paths, positions, strict=True):
         s = summary(pos)
         lines.append(
-            f"| {label} | {os.path.basename(path)} | {int(s['positions'])} | {s['median']:.2f} / {s['p90']:.2f} / "
+            f"| {label} | {os.path.basename(path)} | {len(pos)} | {s['median']:.2f} / {s['p90']:.2f} / "
             f"{s['max']:.2f} | {s['outside']:.3f} | {s['cells']:.3f} |"
         )
     emit(lines, args)

@@ -88,7 +88,6 @@ def measure(goals: np.ndarray, log_q: np.ndarray, alpha: float, ratio: float | N
     from sb3_skewfit.skew import effective_sample_size, skew_weights
 
     w = skew_weights(log_q, alpha, ratio)
-    w = w / w.sum()
     drawn = goals[np.random.default_rng(seed).choice(len(w), size=5000, p=w)]
     std = drawn.std(axis=0)
     return {
