@@ -52,6 +52,9 @@ CASES = [
     (["train", "-n", "0"], "-n must be a number of env steps >= 1"),
     (["train", "-n", "-5"], "-n must be a number of env steps >= 1"),
     (["train", "-n", "50", "-params", "learning_starts:abc"], "a string without quotes"),
+    # Found once training starts: HER-family buffers sample complete episodes only.
+    (["train", "-n", "30", "-params", "learning_starts:5"], "set learning_starts above 20 steps of SkewFit/FourRooms-v0"),
+    (["train", "-n", "30", "--variant", "her", "-params", "learning_starts:5"], "HerReplayBuffer samples complete episodes"),
     (["train", "-n", "50", "-params", "replay_buffer_class:SkewFitReplayBufferX"], "SkewFitReplayBufferX"),
     (
         ["train", "-n", "50", "-params", "callback:[{'sb3_skewfit.callbacks.VAETrainingCallbackX': dict()}]"],

@@ -11,6 +11,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 import sb3_skewfit.envs  # noqa: F401  (registers the envs)
 from sb3_skewfit.envs import rendering
+from sb3_skewfit.envs.ant_goal import AntGoalEnv
 from sb3_skewfit.envs.goal_sets import GoalSet, cache_dir, generate_goal_set, goal_set_for
 from sb3_skewfit.envs.image_goal import ImageGoalWrapper, get_image_goal_wrapper
 from sb3_skewfit.envs.mujoco_utils import get_sim_state, set_sim_state
@@ -203,14 +204,44 @@ def test_bad_inputs_give_clear_errors():
         ImageGoalWrapper(PusherEnv(), camera={"zoom": 2})
     with pytest.raises(ValueError, match="image_size"):
         ImageGoalWrapper(PusherEnv(), image_size=3)
-    with pytest.raises(TypeError, match="adapter"):
-        ImageGoalWrapper(gym.make("SkewFit/AntGoal-v0").unwrapped)
+    with pytest.raises(TypeError, match="No goal adapter known for AdapterLessAnt: pass adapter="):
+        ImageGoalWrapper(AdapterLessAnt())
     with pytest.raises(ValueError, match="outside the goal space"):
         ImageGoalWrapper(PusherEnv()).adapter.set_env_goal(PusherEnv(), [1.0, 1.0, 1.0, 1.0])
     # Other image sizes and free cameras work (the ConvVAE needs 48).
     env = ImageGoalWrapper(PusherEnv(), image_size=32, camera={"lookat": (0, 0, 0), "distance": 0.8, "elevation": -90})
     obs, _ = env.reset(seed=0)
     assert obs["observation"].shape == (32, 32, 3)
+
+
+class AdapterLessAnt(AntGoalEnv):
+    goal_adapter = None  # a MuJoCo goal env the wrapper knows nothing about
+
+
+def _ant_centroid(image):
+    """(row, column) of the ant's pixels: orange over the grey and black floor."""
+    rgb = image.astype(int)
+    rows, cols = np.nonzero((rgb[..., 0] - rgb[..., 2] > 60) & (rgb[..., 0] > 120))
+    assert rows.size > 5, "no ant in the frame"
+    return rows.mean(), cols.mean()
+
+
+def test_ant_is_imaged_from_above_with_the_goal_at_its_target():
+    # record-video's frames of the Ant: a camera above the arena; the goal image is the ant moved
+    # to the target (x to the right, y up), the simulation restored after drawing it.
+    env = ImageGoalWrapper(gym.make("SkewFit/AntGoal-v0"), image_size=64)
+    obs, info = env.reset(seed=0, options={"goal": [2.5, -2.0]})
+    assert obs["observation"].shape == (64, 64, 3)
+    row, col = _ant_centroid(obs["observation"])
+    assert abs(row - 31.5) < 3 and abs(col - 31.5) < 3  # the start, under the camera
+    goal_row, goal_col = _ant_centroid(obs["desired_goal"])
+    pixels_per_m = (goal_col - col) / 2.5
+    assert pixels_per_m > 4 and abs((goal_row - row) / 2.0 - pixels_per_m) < 1.0  # same scale both ways, y up
+    np.testing.assert_allclose(env.unwrapped.data.qpos[:2], info["state_achieved_goal"], atol=1e-6)  # restored
+    assert info["xy_distance"] == pytest.approx(np.linalg.norm(info["state_achieved_goal"] - [2.5, -2.0]), abs=1e-5)
+    obs, *_ = env.step(env.action_space.sample())
+    assert obs["desired_goal"].tobytes() == env.goal_image.tobytes()
+    env.close()
 
 
 def test_backend_errors_are_one_clear_line(monkeypatch):

@@ -1,5 +1,6 @@
 """``sb3_skewfit record-video``: an MP4 of a trained agent (pixels or state), observation beside goal."""
 
+import json
 import os
 import sys
 
@@ -43,11 +44,18 @@ def test_record_video_of_a_trained_run(tmp_path):
     assert image is not None and image.shape[0] > 48 and image.shape[1] > 3 * 98
     result = run_cli(["record-video", "--env", ENV_ID, "-f", "logs", "--last-frames", "last.jpg"], tmp_path)
     assert result.returncode == 2 and "--last-frames must name a .png file" in result.stderr
+    # A pixel model sees its env's 48x48 frames: no other size.
+    result = run_cli(["record-video", "--env", ENV_ID, "-f", "logs", "--image-size", "96", "-o", str(out)], tmp_path)
+    assert result.returncode == 2 and "image_size is for models trained on the state" in result.stderr
     # Default output: the run folder's videos/.
     result = run_cli(["record-video", "--env", ENV_ID, "-f", "logs", "-n", "1"], tmp_path)
     assert result.returncode == 0, result.stderr[-3000:]
     videos = tmp_path / "logs" / "sac" / "SkewFit-VisualDoor-v0_1" / "videos"
-    assert [p.suffix for p in videos.iterdir()] == [".mp4"]
+    name = "final-model-sac-SkewFit-VisualDoor-v0"
+    assert sorted(p.name for p in videos.iterdir()) == [f"{name}.mp4", f"{name}_episodes.json"]
+    # A pixel model's episodes: the metric and the door's true goal and final angle.
+    (episode,) = json.loads((videos / f"{name}_episodes.json").read_text())["episodes"]
+    assert episode["length"] == 100 and {"angle_difference", "desired_goal", "achieved_goal"} <= set(episode)
 
 
 def test_record_video_of_a_state_skewfit_run(tmp_path):
@@ -83,6 +91,34 @@ def test_record_video_of_a_state_skewfit_run(tmp_path):
     assert observation.std() > 5 and goal.std() > 5  # rendered scenes, not blank frames
     assert np.abs(observation.astype(int) - goal.astype(int)).mean() > 0.5  # the goal state is not the start
     assert cv2.imread(str(sheet)) is not None
+
+
+def test_record_video_of_the_ant_at_a_chosen_size(tmp_path):
+    # The Ant (a state task): frames from the camera above the arena, at --image-size pixels.
+    env_id = "SkewFit/AntGoal-v0"
+    args = ["train", "--algo", "sac", "--env", env_id, "--variant", "her", "-n", "320", "-f", "logs"]
+    args += ["--eval-freq", "-1", "--final-eval-episodes", "1", "--verbose", "0", "--num-threads", "1"]
+    args += ["-params", "policy_kwargs:dict(net_arch=[16,16])", "learning_starts:310", "batch_size:32"]
+    result = run_cli(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    out = tmp_path / "ant.mp4"
+    args = ["record-video", "--env", env_id, "-f", "logs", "-n", "1", "--image-size", "64", "--scale", "1", "-o", str(out)]
+    result = run_cli(args, tmp_path)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert "wrote 301 frames of 1 episodes" in result.stdout and "xy_distance" in result.stdout  # 300 steps
+    # Beside the video: each episode's final metrics and its true goal and end position.
+    (episode,) = json.loads((tmp_path / "ant_episodes.json").read_text())["episodes"]
+    assert episode["length"] == 300 and len(episode["desired_goal"]) == 2
+    assert np.linalg.norm(np.subtract(episode["achieved_goal"], episode["desired_goal"])) == pytest.approx(
+        episode["xy_distance"], abs=1e-5
+    )
+    capture = cv2.VideoCapture(str(out))
+    ok, frame = capture.read()
+    capture.release()
+    assert ok and frame.shape == (64, 64 + 2 + 64, 3)
+    for size in ("4", "2000"):
+        result = run_cli([*args[:-2], "--image-size", size], tmp_path)
+        assert result.returncode == 2 and "image_size must be in [8, 1024]" in result.stderr
 
 
 def test_record_video_of_a_scene_less_env_is_one_line(tmp_path):

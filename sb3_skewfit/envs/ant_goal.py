@@ -6,6 +6,10 @@ observation is the 29-dimensional state of App. D: torso position (3) and orient
 the x, y coordinates kept. The goal is a target torso (x, y) position and the reward is minus the
 Euclidean distance between the torso's and the target's 2D positions. Episodes end only by the
 time limit (300 steps, Table 4); the ant is never "unhealthy" here.
+
+:class:`AntGoalAdapter` lets :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper` image the
+task (e.g. ``sb3_skewfit record-video``): a camera above the arena, and a goal drawn as the ant
+with its torso moved to the target position.
 """
 
 from __future__ import annotations
@@ -13,8 +17,12 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import gymnasium as gym
+import mujoco
 from gymnasium import spaces
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
+
+from sb3_skewfit.envs.rendering import CameraSpec
 
 
 class AntGoalEnv(AntEnv):
@@ -134,6 +142,10 @@ class AntGoalEnv(AntEnv):
         obs = self._goal_obs()
         return obs, self._goal_info(obs)
 
+    def goal_adapter(self) -> AntGoalAdapter:
+        """:return: the :class:`AntGoalAdapter` that images this env"""
+        return AntGoalAdapter()
+
     def step(self, action: np.ndarray):
         """Apply joint torques for ``frame_skip`` physics steps.
 
@@ -145,3 +157,50 @@ class AntGoalEnv(AntEnv):
         if self.render_mode == "human":
             self.render()
         return obs, reward, False, False, self._goal_info(obs)
+
+
+class AntGoalAdapter:
+    """Goal adapter of :class:`~sb3_skewfit.envs.image_goal.ImageGoalWrapper` for
+    :class:`AntGoalEnv`. The goal is a torso (x, y) position; its image is the scene with the
+    ant's torso moved there (height, orientation and joints as they are now). The default camera
+    looks straight down on a 10 m square centred on the start, the +-3 m goal box and the ground
+    the agents mostly cover (docs/results/ant.md).
+
+    :param camera: default camera (see :func:`sb3_skewfit.envs.rendering.make_camera`)
+    """
+
+    def __init__(self, camera: CameraSpec = None) -> None:
+        self.default_camera: CameraSpec = camera or {
+            "lookat": (0.0, 0.0, 0.0),
+            "distance": 12.0,
+            "azimuth": 90.0,
+            "elevation": -90.0,
+        }
+
+    def write_goal(self, model: mujoco.MjModel, data: mujoco.MjData, goal_state: np.ndarray) -> None:
+        data.qpos[:2] = np.asarray(goal_state, dtype=np.float64)[:2]
+
+    def goal_from_env(self, env: gym.Env) -> np.ndarray:
+        return _ant_env(env).goal.copy()
+
+    def set_env_goal(self, env: gym.Env, goal_state: np.ndarray) -> None:
+        _ant_env(env).set_goal(goal_state)
+
+    def sample_goal(self, env: gym.Env, rng: np.random.Generator) -> np.ndarray:
+        return _ant_env(env).sample_goal(rng)
+
+    def correct_goal(self, env: gym.Env, goal_state: np.ndarray) -> np.ndarray:
+        return np.asarray(goal_state, dtype=np.float64)
+
+    def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
+        ant = _ant_env(env)
+        distance = float(np.linalg.norm(np.asarray(achieved, dtype=np.float64) - np.asarray(desired, dtype=np.float64)))
+        return {"xy_distance": distance, "is_success": float(distance < ant.success_threshold)}
+
+
+def _ant_env(env: gym.Env) -> AntGoalEnv:
+    """The ant env under ``env``'s wrappers (the adapter is only given such envs)."""
+    inner = env.unwrapped
+    if not isinstance(inner, AntGoalEnv):
+        raise TypeError(f"AntGoalAdapter images AntGoalEnv, got {type(inner).__name__}")
+    return inner

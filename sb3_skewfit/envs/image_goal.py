@@ -5,8 +5,9 @@ environment of RIG / Skew-Fit (App. C.5, D): the observation, the achieved goal 
 are 48 x 48 RGB frames of the scene. The desired-goal frame is rendered by setting the simulator to
 the goal state, drawing it and restoring the simulation bit-exactly. How a goal state is written
 into a given simulator is the job of a small :class:`GoalAdapter`; adapters exist for the tabletop
-scenes (:class:`~sb3_skewfit.envs.tabletop.SceneGoalAdapter`) and for the gymnasium-robotics Fetch
-tasks (:mod:`sb3_skewfit.envs.fetch`).
+scenes (:class:`~sb3_skewfit.envs.tabletop.SceneGoalAdapter`), the Ant
+(:class:`~sb3_skewfit.envs.ant_goal.AntGoalAdapter`, for videos of the state task) and the
+gymnasium-robotics Fetch tasks (:mod:`sb3_skewfit.envs.fetch`).
 """
 
 from __future__ import annotations

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import json
 import os
 import sys
 from typing import Any
@@ -288,7 +289,13 @@ def cmd_record_video(argv: list[str]) -> None:
     parser.add_argument("--load-last-checkpoint", action="store_true")
     parser.add_argument("-n", "--n-episodes", type=int, default=1)
     parser.add_argument("-o", "--output", default=None, help="the .mp4 (default: <run>/videos/<model name>.mp4)")
-    parser.add_argument("--scale", type=int, default=4, help="upscaling of the 48x48 frames")
+    parser.add_argument("--scale", type=int, default=4, help="upscaling of the frames")
+    parser.add_argument(
+        "--image-size",
+        type=int,
+        default=None,
+        help="side in pixels of the frames of a model trained on the state (default 48; e.g. 128 for SkewFit/AntGoal-v0)",
+    )
     parser.add_argument("--fps", type=int, default=20)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--env-kwargs", type=str, nargs="+", default=None, help="env keyword arguments key:value")
@@ -333,13 +340,23 @@ def cmd_record_video(argv: list[str]) -> None:
         scale=args.scale,
         fps=args.fps,
         seed=int(evaluation_seed(args.seed) or 0),  # goals the agent never trained on, whatever --seed
+        image_size=args.image_size,
     )
+    episodes = result["episodes"]
     metrics = ", ".join(
-        f"{k} {np.mean([e[k] for e in result['episodes']]):.4f}" for k in result["episodes"][0] if k != "length"
+        f"{k} {np.mean([e[k] for e in episodes]):.4f}"
+        for k, v in episodes[0].items()
+        if k != "length" and isinstance(v, float)  # the goal vectors are lists
     )
-    print(f"wrote {result['n_frames']} frames of {len(result['episodes'])} episodes to {result['path']} ({result['kind']})")
+    print(f"wrote {result['n_frames']} frames of {len(episodes)} episodes to {result['path']} ({result['kind']})")
     if metrics:
         print(f"final metrics (mean over episodes): {metrics}")
+    # Each episode's final metrics and true goal vectors, the raw data of what the video shows.
+    episodes_path = os.path.splitext(output)[0] + "_episodes.json"
+    record = {"model": model_path, "env": args.env, "seed": args.seed, "episodes": episodes}
+    with open(episodes_path, "w") as f:
+        json.dump(record, f, indent=1)
+    print(f"wrote the final metrics of each episode to {episodes_path}")
     if args.last_frames is not None:
         metric = next((k for k in DEFAULT_METRICS if k in result["episodes"][0]), None)
         titles = [

@@ -195,11 +195,34 @@ class SkewFitExperimentManager(ExperimentManager):
 
     def learn(self, model):
         buffer = getattr(model, "replay_buffer", None)
-        if not self.continue_training or buffer is None or buffer.size() == 0:
-            return super().learn(model)  # an empty buffer needs learning_starts again: the zoo's reset
-        # Resumed with its buffer: keep the step count, so the VAE schedule and checkpoint names continue.
-        with continued_num_timesteps(model):
-            return super().learn(model)
+        try:
+            if not self.continue_training or buffer is None or buffer.size() == 0:
+                return super().learn(model)  # an empty buffer needs learning_starts again: the zoo's reset
+            # Resumed with its buffer: keep the step count, so the VAE schedule and checkpoint names continue.
+            with continued_num_timesteps(model):
+                return super().learn(model)
+        except RuntimeError as e:
+            # HER-family buffers sample complete episodes only: say which setting to change.
+            if not str(e).startswith("Unable to sample before the end of the first episode"):
+                raise
+            raise ValueError(_learning_starts_line(model, buffer)) from e
+
+
+def _learning_starts_line(model: Any, buffer: Any) -> str:
+    """The error of a run whose training began before any of its episodes had ended."""
+    env = model.get_env()
+    n_envs = getattr(env, "num_envs", 1)
+    try:
+        spec = env.get_attr("spec", indices=[0])[0]
+        steps = getattr(spec, "max_episode_steps", None)
+    except Exception:  # an env without a spec
+        steps = None
+    length = f"{steps} steps of {spec.id}" if steps else "the episode length"
+    per_env = f" x {n_envs} envs" if n_envs > 1 else ""
+    return (
+        f"learning_starts={model.learning_starts}: training began before any episode had ended, and "
+        f"{type(buffer).__name__} samples complete episodes only: set learning_starts above {length}{per_env}"
+    )
 
 
 def stopped_line(run: RunRecord | None, signum: int) -> str:

@@ -90,12 +90,19 @@ class FrameWriter:
 
 # One item per recorded frame: (observation image, goal image, the episode's final metrics on its
 # last frame, else None).
-Frames = Generator[tuple[np.ndarray, np.ndarray, "dict[str, float] | None"], None, None]
+Frames = Generator[tuple[np.ndarray, np.ndarray, "dict[str, Any] | None"], None, None]
 
 
-def _final_metrics(info: dict[str, Any]) -> dict[str, float]:
-    """The env's true-state metrics in a final step's info (e.g. angle_difference, App. D)."""
-    return {k: float(v) for k, v in info.items() if isinstance(v, (float, np.floating)) and not k.startswith("state_")}
+def _final_metrics(info: dict[str, Any]) -> dict[str, Any]:
+    """The env's true-state metrics in a final step's info (e.g. angle_difference, App. D), and the
+    true goal and achieved goal vectors (``desired_goal``, ``achieved_goal``) where the info has them."""
+    metrics: dict[str, Any] = {
+        k: float(v) for k, v in info.items() if isinstance(v, (float, np.floating)) and not k.startswith("state_")
+    }
+    for name in ("desired_goal", "achieved_goal"):
+        if f"state_{name}" in info:
+            metrics[name] = np.asarray(info[f"state_{name}"], dtype=np.float64).tolist()
+    return metrics
 
 
 def _latent_agent_frames(venv: Any, model_path: str, algo: str, seed: int, vae_path: str | None) -> Frames:
@@ -125,15 +132,15 @@ def _latent_agent_frames(venv: Any, model_path: str, algo: str, seed: int, vae_p
         env.close()
 
 
-def _state_agent_frames(env: Any, env_id: str, model_path: str, algo: str, seed: int) -> Frames:
+def _state_agent_frames(env: Any, env_id: str, model_path: str, algo: str, seed: int, image_size: int) -> Frames:
     """Frames of a state-trained model: it acts on the vectors of the state env ``env``, an
-    ImageGoalWrapper renders the scene and the goal state."""
+    ImageGoalWrapper renders the scene and the goal state (``image_size`` pixels square)."""
     from rl_zoo3 import ALGOS
 
     from sb3_skewfit.envs.image_goal import ImageGoalWrapper
 
     try:
-        imaged = ImageGoalWrapper(env)
+        imaged = ImageGoalWrapper(env, image_size=image_size)
     except TypeError as e:
         env.close()
         raise TypeError(f"record-video images MuJoCo scenes; {env_id} is not one ({e})") from None
@@ -170,6 +177,7 @@ def record_video(
     fps: int = 20,
     seed: int = 0,
     vae_path: str | None = None,
+    image_size: int | None = None,
 ) -> dict[str, Any]:
     """Run ``n_episodes`` with the deterministic policy and write them as one video.
 
@@ -181,12 +189,16 @@ def record_video(
     :param algo: the rl_zoo3 algorithm name of the model
     :param n_episodes: episodes to record
     :param env_kwargs: keyword arguments of the env
-    :param scale: upscaling factor of the 48x48 frames
+    :param scale: upscaling factor of the frames
     :param fps: frames per second
     :param seed: seed of the env
     :param vae_path: the VAE checkpoint of a pixel model; None finds the one saved with the model
         (state models need none)
-    :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...}],
+    :param image_size: side in pixels of the frames rendered for a state-trained model (None: 48,
+        the paper's size; e.g. 128 to make out the ant of ``SkewFit/AntGoal-v0``). A pixel model
+        sees its env's own frames: for it this must be None
+    :return: ``{"path", "kind" ("mp4" or "png"), "n_frames", "episodes": [{"length", metrics...,
+        "desired_goal", "achieved_goal" (the true goal vectors at the end)}],
         "last_frames": [the last frame of each episode, observation beside goal]}``
     """
     import gymnasium as gym
@@ -200,6 +212,8 @@ def record_video(
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
     if int(scale) < 1:
         raise ValueError(f"scale must be >= 1, got {scale!r}")
+    if image_size is not None and not 8 <= int(image_size) <= 1024:
+        raise ValueError(f"image_size must be in [8, 1024], got {image_size!r}")
     if not os.path.isfile(model_path):
         raise FileNotFoundError(f"model {model_path} does not exist")
     if algo not in ALGOS:
@@ -207,11 +221,18 @@ def record_video(
     env = gym.make(env_id, **(env_kwargs or {}))
     space = env.observation_space
     if isinstance(space, gym.spaces.Dict) and "observation" in space.spaces and is_frame_space(space["observation"]):
+        if image_size is not None:
+            env.close()
+            height, width = space["observation"].shape[:2]  # type: ignore[index]  # a frame space
+            raise ValueError(
+                f"image_size is for models trained on the state; the model of {env_id} sees its env's "
+                f"{height}x{width} frames: leave it out"
+            )
         venv = DummyVecEnv([lambda: env])
         venv.seed(seed)
         frames = _latent_agent_frames(venv, model_path, algo, seed, vae_path)
     else:
-        frames = _state_agent_frames(env, env_id, model_path, algo, seed)
+        frames = _state_agent_frames(env, env_id, model_path, algo, seed, 48 if image_size is None else int(image_size))
     episodes: list[dict[str, Any]] = []
     last_frames: list[np.ndarray] = []
     length = 0
