@@ -1,0 +1,37 @@
+!!python/object/apply:collections.OrderedDict
+- - - batch_size
+    - 512
+  - - buffer_size
+    - 1000000
+  - - callback
+    - null
+  - - env_kwargs
+    - reward_scale: 10.0
+  - - gamma
+    - 0.9966666666666667
+  - - gradient_steps
+    - 1
+  - - learning_rate
+    - 0.001
+  - - learning_starts
+    - 10000
+  - - monitor_kwargs
+    - dict(info_keywords=('is_success', 'xy_distance'))
+  - - n_timesteps
+    - 1000000
+  - - policy
+    - MultiInputPolicy
+  - - policy_kwargs
+    - net_arch:
+      - 400
+      - 300
+      use_sde: false
+  - - replay_buffer_class
+    - !!python/name:stable_baselines3.her.her_replay_buffer.HerReplayBuffer ''
+  - - replay_buffer_kwargs
+    - goal_selection_strategy: future
+      n_sampled_goal: 4
+  - - train_freq
+    - 4
+  - - vec_env_wrapper
+    - null
