@@ -16,9 +16,9 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import gymnasium as gym
 import mujoco
+import numpy as np
 from gymnasium import spaces
 from gymnasium.envs.mujoco.ant_v5 import AntEnv
 
@@ -102,13 +102,19 @@ class AntGoalEnv(AntEnv):
         return {"observation": state, "achieved_goal": state[:2].copy(), "desired_goal": self.goal.astype(np.float32)}
 
     def _goal_info(self, obs: dict[str, np.ndarray]) -> dict[str, float]:
-        distance = float(np.linalg.norm(self.data.qpos[:2] - self.goal))
+        distance = float(self.xy_distance(self.data.qpos[:2], self.goal))
         return {
             "xy_distance": distance,
             "x_position": float(self.data.qpos[0]),
             "y_position": float(self.data.qpos[1]),
             "is_success": float(distance < self.success_threshold),
         }
+
+    @staticmethod
+    def xy_distance(achieved_goal: np.ndarray, desired_goal: np.ndarray) -> np.ndarray:
+        """:return: the 2D distances between torso positions and targets, over any batch dimensions"""
+        diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
+        return np.linalg.norm(diff, axis=-1)
 
     def compute_reward(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Minus ``reward_scale`` times the 2D distance, over any batch dimensions (App. D).
@@ -118,13 +124,11 @@ class AntGoalEnv(AntEnv):
         :param info: unused
         :return: rewards ``(...)``
         """
-        diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
-        return -self.reward_scale * np.linalg.norm(diff, axis=-1)
+        return -self.reward_scale * self.xy_distance(achieved_goal, desired_goal)
 
     def compute_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """``info["is_success"]`` for any goal pair: 2D distance below ``success_threshold``."""
-        diff = np.asarray(achieved_goal, dtype=np.float64) - np.asarray(desired_goal, dtype=np.float64)
-        return (np.linalg.norm(diff, axis=-1) < self.success_threshold).astype(np.float64)
+        return (self.xy_distance(achieved_goal, desired_goal) < self.success_threshold).astype(np.float64)
 
     def compute_terminated(self, achieved_goal: np.ndarray, desired_goal: np.ndarray, info: Any) -> np.ndarray:
         """Always ``False``: episodes end by the time limit only."""
@@ -194,8 +198,10 @@ class AntGoalAdapter:
 
     def metrics(self, env: gym.Env, achieved: np.ndarray, desired: np.ndarray) -> dict[str, float]:
         ant = _ant_env(env)
-        distance = float(np.linalg.norm(np.asarray(achieved, dtype=np.float64) - np.asarray(desired, dtype=np.float64)))
-        return {"xy_distance": distance, "is_success": float(distance < ant.success_threshold)}
+        return {
+            "xy_distance": float(ant.xy_distance(achieved, desired)),
+            "is_success": float(ant.compute_success(achieved, desired, None)),
+        }
 
 
 def _ant_env(env: gym.Env) -> AntGoalEnv:

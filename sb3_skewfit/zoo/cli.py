@@ -358,10 +358,8 @@ def cmd_record_video(argv: list[str]) -> None:
         json.dump(record, f, indent=1)
     print(f"wrote the final metrics of each episode to {episodes_path}")
     if args.last_frames is not None:
-        metric = next((k for k in DEFAULT_METRICS if k in result["episodes"][0]), None)
-        titles = [
-            f"episode {i + 1}" + (f": {metric} {e[metric]:.3f}" if metric else "") for i, e in enumerate(result["episodes"])
-        ]
+        metric = next((k for k in DEFAULT_METRICS if k in episodes[0]), None)
+        titles = [f"episode {i + 1}" + (f": {metric} {e[metric]:.3f}" if metric else "") for i, e in enumerate(episodes)]
         save_last_frames(result["last_frames"], titles, args.last_frames)
         print(f"wrote the last frames of {len(titles)} episodes (observation | goal) to {args.last_frames}")
 

@@ -212,12 +212,13 @@ def _learning_starts_line(model: Any, buffer: Any) -> str:
     """The error of a run whose training began before any of its episodes had ended."""
     env = model.get_env()
     n_envs = getattr(env, "num_envs", 1)
+    length = "the episode length"
     try:
         spec = env.get_attr("spec", indices=[0])[0]
-        steps = getattr(spec, "max_episode_steps", None)
+        if getattr(spec, "max_episode_steps", None):
+            length = f"{spec.max_episode_steps} steps of {spec.id}"
     except Exception:  # an env without a spec
-        steps = None
-    length = f"{steps} steps of {spec.id}" if steps else "the episode length"
+        pass
     per_env = f" x {n_envs} envs" if n_envs > 1 else ""
     return (
         f"learning_starts={model.learning_starts}: training began before any episode had ended, and "
